@@ -1,0 +1,480 @@
+"""Step 2: learn the constraint matrix Ã(x), the projection Ñ(x) and the number of
+constraints S from null-space and task-space components (paper §3.2–3.4, Algorithm 1).
+
+Notation (paper → code)
+-----------------------
+x_n                 ``X[n]``                 state
+ũ_ns,n, ũ_ts,n      ``U_ns[n]``, ``U_ts[n]`` null-space / task-space parts of u_n
+α̂_s(x)              row s of ``predict_constraint`` (kinds ``state_*``)
+θ_s(x) = W_s β(x)   ``weights_[s]``          angles of α̂_s (eq. ``alpha-representation``)
+Λ, J(x)             ``selection_``, ``jacobian(X)``   Ã(x) = Λ J(x) (eq. ``learn-lambda``)
+Ñ(x) = I − Ã⁺Ã      ``predict_projection``
+S                   ``n_constraints_``
+
+Algorithm 1: vectors are fitted one at a time, each orthogonal to those before it, by
+Levenberg–Marquardt on the chosen objective (eq. ``learn-n-uns`` by default, as in the
+paper); the s-th vector is kept only while adding it does not increase the rank objective
+(eq. ``learn-n-with-tasks`` by default) by more than ``tol`` times the total energy
+Σ‖ũ_ns‖² + Σ‖ũ_ts‖².
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from sklearn.base import BaseEstimator
+from sklearn.utils.validation import check_is_fitted
+
+from ._directions import (
+    chart_towards,
+    complement_basis,
+    framed_direction,
+    orthogonalise,
+)
+from ._optimize import StructuredResiduals, minimise, single_threaded_blas
+from ._validation import (
+    check_choice,
+    check_matrix,
+    check_nonnegative_float,
+    check_positive_int,
+    check_same_rows,
+    check_stack,
+    make_rng,
+)
+from .basis import RadialBasis
+from .objectives import OBJECTIVES, objective_terms, vector_residuals
+from .persistence import PersistenceMixin
+
+__all__ = ["ConstraintModel", "KINDS"]
+
+KINDS = ("state_dependent", "state_independent", "selection")
+
+
+def _free_directions(projection: NDArray[np.float64], k: int) -> NDArray[np.float64]:
+    """Orthonormal columns spanning the k leading eigenvectors of a (mean) projection."""
+    _, vectors = np.linalg.eigh(projection)
+    return vectors[:, ::-1][:, :k]
+
+
+class ConstraintModel(PersistenceMixin, BaseEstimator):
+    """Learn Ã(x) and Ñ(x) = I − Ã⁺Ã one constraint vector at a time (Algorithm 1).
+
+    Parameters
+    ----------
+    kind : {"state_dependent", "state_independent", "selection"}, default="state_dependent"
+        ``"state_independent"``: a constant Ã with orthonormal rows.
+        ``"state_dependent"``: rows α̂_s(x) with angles θ_s(x) = W_s β(x) (paper §3.4).
+        ``"selection"``: Ã(x) = Λ J(x) for the given ``jacobian``, Λ with orthonormal rows
+        in task space (paper eq. ``learn-lambda``).
+    n_basis : int, default=16
+        Radial basis functions for ``"state_dependent"`` (ignored otherwise).
+    objective : {"ns", "ts", "combined"}, default="ns"
+        Objective used to fit each vector: eq. ``learn-n-uns`` (the paper's choice in
+        Algorithm 1), eq. ``learn-n-uts``, or their sum eq. ``learn-n-with-tasks``.
+    rank_objective : {"ns", "ts", "combined"}, default="combined"
+        Objective whose increase stops Algorithm 1 (the paper's: eq. ``learn-n-with-tasks``).
+        ``"ns"`` alone tends to stop too early and ``"ts"`` alone never stops; both are
+        offered to show why (paper Fig. 4), not for use.
+    n_constraints : int or None, default=None
+        Fix S instead of choosing it.
+    tol : float, default=1e-2
+        A vector is kept while the rank objective grows by at most ``tol`` times the total
+        energy Σ‖ũ_ns‖² + Σ‖ũ_ts‖². Noise in ũ makes a true constraint cost a little under
+        eq. ``learn-n-uns``; with a task part this is outweighed by the drop in eq.
+        ``learn-n-uts``, but data with b = 0 need ``tol`` above the share of noise energy
+        along one direction.
+    jacobian : callable or None, default=None
+        For ``"selection"``: maps states (n, n_state) to Jacobians (n, n_task, n_action).
+    linear_features : bool, default=False
+        Append x to β(x) for ``"state_dependent"``.
+    width_scale : float, default=1.0
+        Kernel width as a multiple of the mean distance between centres.
+    n_restarts : int, default=3
+        Random constant directions tried per vector besides the principal ones.
+    screen_iter : int, default=10
+        Levenberg–Marquardt iterations per start (state-dependent kind) before the best
+        is refined.
+    max_iter : int, default=200
+        Cap on iterations of each final fit.
+    random_state : int, RandomState instance or None, default=None
+
+    Attributes
+    ----------
+    n_constraints_ : int
+        S, the number of constraint vectors kept.
+    weights_ : ndarray of shape (S, d - 1, n_features)
+        W_s, the angle weights of each vector (n_features = 1 for constant kinds; vector s
+        uses the first d − s − 1 rows, the rest are zero).
+    frames_ : ndarray of shape (S, d, d)
+        Columns F_s from which the basis B_s(x) of the directions still free for vector s
+        is built (d = n_action, or n_task for ``"selection"``; padded with zeros). The
+        start direction of each fit is B e_k, at angles (π/2, …), a quarter turn away
+        from every singularity of eq. ``alpha-representation``.
+    selection_ : ndarray of shape (S, n_task)
+        Λ, for ``kind="selection"`` only.
+    rank_trace_ : dict of str to ndarray of shape (n_tried + 1,)
+        Values of ``"ns"``, ``"ts"`` and ``"combined"`` objectives for S = 0, 1, … tried;
+        the last entry is the rejected vector unless S reached its maximum or was fixed.
+    rank_scale_ : float
+        Σ‖ũ_ns‖² + Σ‖ũ_ts‖², the unit of ``tol``.
+    basis_ : RadialBasis or None
+        Fitted basis (``"state_dependent"`` only).
+    n_features_in_ : int
+    n_action_ : int
+    n_task_ : int
+        Rows of the Jacobian (``"selection"`` only; else equal to n_action).
+
+    References
+    ----------
+    .. [1] Lin and Howard, "Learning null space projections in operational space
+       formulation", 2016, §3 and Algorithm 1.
+    .. [2] Lin, Howard and Vijayakumar, "Learning null space projections", ICRA 2015,
+       doi:10.1109/ICRA.2015.7139551.
+    """
+
+    def __init__(
+        self,
+        kind: str = "state_dependent",
+        n_basis: int = 16,
+        *,
+        objective: str = "ns",
+        rank_objective: str = "combined",
+        n_constraints: int | None = None,
+        tol: float = 1e-2,
+        jacobian: Callable[[NDArray[np.float64]], ArrayLike] | None = None,
+        linear_features: bool = False,
+        width_scale: float = 1.0,
+        n_restarts: int = 3,
+        screen_iter: int = 10,
+        max_iter: int = 200,
+        random_state=None,
+    ):
+        self.kind = kind
+        self.n_basis = n_basis
+        self.objective = objective
+        self.rank_objective = rank_objective
+        self.n_constraints = n_constraints
+        self.tol = tol
+        self.jacobian = jacobian
+        self.linear_features = linear_features
+        self.width_scale = width_scale
+        self.n_restarts = n_restarts
+        self.screen_iter = screen_iter
+        self.max_iter = max_iter
+        self.random_state = random_state
+
+    # ----------------------------------------------------------------- validation
+    def _check_params(self) -> None:
+        check_choice(self.kind, "kind", KINDS)
+        check_choice(self.objective, "objective", OBJECTIVES)
+        check_choice(self.rank_objective, "rank_objective", OBJECTIVES)
+        check_positive_int(self.n_basis, "n_basis")
+        check_nonnegative_float(self.tol, "tol")
+        check_nonnegative_float(self.n_restarts, "n_restarts")
+        check_positive_int(self.screen_iter, "screen_iter")
+        check_positive_int(self.max_iter, "max_iter")
+        if check_nonnegative_float(self.width_scale, "width_scale") == 0:
+            raise ValueError("width_scale must be positive; got 0.")
+        if self.n_constraints is not None and (
+            isinstance(self.n_constraints, bool)
+            or not isinstance(self.n_constraints, (int, np.integer))
+            or self.n_constraints < 0
+        ):
+            raise ValueError(
+                "n_constraints must be None or a non-negative integer; "
+                f"got {self.n_constraints!r}."
+            )
+        if self.kind == "selection":
+            if not callable(self.jacobian):
+                raise ValueError(
+                    "kind='selection' needs jacobian=f, a callable mapping states of shape "
+                    "(n, n_state) to Jacobians of shape (n, n_task, n_action); "
+                    f"got {self.jacobian!r}."
+                )
+        elif self.jacobian is not None:
+            raise ValueError(
+                f"jacobian is used only with kind='selection'; got kind={self.kind!r}. "
+                "Drop the jacobian or choose kind='selection'."
+            )
+
+    def _jacobians(self, X: NDArray[np.float64], n_action: int, n_task: int | None):
+        try:
+            raw = self.jacobian(X.copy())
+        except Exception as exc:  # the user's callable: report what it raised
+            raise ValueError(f"jacobian(X) raised {type(exc).__name__}: {exc}") from exc
+        return check_stack(raw, "jacobian(X)", (X.shape[0], n_task, n_action))
+
+    # ------------------------------------------------------------------ fitting
+    def fit(self, X: ArrayLike, U_ns: ArrayLike, U_ts: ArrayLike | None = None) -> ConstraintModel:
+        """Fit the constraint vectors and choose their number.
+
+        Parameters
+        ----------
+        X : array-like of shape (n_samples, n_state)
+        U_ns : array-like of shape (n_samples, n_action)
+            Null-space components ũ_ns (learnt, or true when known).
+        U_ts : array-like of shape (n_samples, n_action), optional
+            Task-space components ũ_ts = u − ũ_ns. Without it the task terms are zero
+            (as for data with b = 0) and objectives ``"ts"`` are unavailable.
+
+        Returns
+        -------
+        self
+        """
+        self._check_params()
+        X = check_matrix(X, "X")
+        U_ns = check_matrix(U_ns, "U_ns")
+        if U_ns.shape[1] < 2:
+            raise ValueError(
+                f"U_ns must have at least 2 columns (action dimensions); got shape {U_ns.shape}."
+            )
+        n_action = U_ns.shape[1]
+        if U_ts is not None:
+            U_ts = check_matrix(U_ts, "U_ts", n_columns=n_action)
+            check_same_rows(X=X, U_ns=U_ns, U_ts=U_ts)
+        else:
+            check_same_rows(X=X, U_ns=U_ns)
+            for name in ("objective", "rank_objective"):
+                if getattr(self, name) == "ts":
+                    raise ValueError(f"{name}='ts' needs U_ts; got U_ts=None.")
+        energy_ns = float(np.sum(U_ns**2))
+        energy_ts = float(np.sum(U_ts**2)) if U_ts is not None else 0.0
+        if energy_ns <= 1e-20 * max(energy_ns + energy_ts, 1e-300):
+            raise ValueError(
+                "U_ns is numerically zero everywhere: the data look fully constrained "
+                "(S = n_action), which leaves no null space to learn from."
+            )
+        n_samples = X.shape[0]
+        rng = make_rng(self.random_state)
+
+        if self.kind == "state_dependent":
+            if n_samples < self.n_basis:
+                raise ValueError(
+                    f"need at least as many samples as basis functions: got {n_samples} "
+                    f"samples and n_basis={self.n_basis}."
+                )
+            basis = RadialBasis(
+                self.n_basis, width_scale=self.width_scale, linear_features=self.linear_features
+            ).fit(X, rng)
+            features = basis.transform(X)
+            self.basis_ = basis
+        else:
+            features = np.ones((n_samples, 1))
+            self.basis_ = None
+        if self.kind == "selection":
+            jacobians = self._jacobians(X, n_action, None)
+            n_task = jacobians.shape[1]
+            max_constraints = min(n_task, n_action)
+        else:
+            jacobians, n_task, max_constraints = None, n_action, n_action
+        if self.n_constraints is not None and self.n_constraints > max_constraints:
+            raise ValueError(
+                f"n_constraints must be at most {max_constraints} here; got {self.n_constraints}."
+            )
+
+        previous = np.zeros((n_samples, 0, n_action))
+        rows = np.zeros((0, n_task))
+        weights, frames, terms = [], [], [objective_terms(previous, U_ns, U_ts)]
+        scale = energy_ns + energy_ts
+        n_tries = max_constraints if self.n_constraints is None else self.n_constraints
+        for _ in range(n_tries):
+            with single_threaded_blas():
+                theta, frame, row, alpha = self._fit_vector(
+                    features, previous, rows, jacobians, U_ns, U_ts, rng, 1e-20 * scale
+                )
+            candidate = np.concatenate([previous, alpha[:, None, :]], axis=1)
+            terms.append(objective_terms(candidate, U_ns, U_ts))
+            growth = terms[-1][self.rank_objective] - terms[-2][self.rank_objective]
+            if self.n_constraints is None and growth > self.tol * scale:
+                break
+            previous = candidate
+            weights.append(theta)
+            frames.append(frame)
+            if row is not None:
+                rows = np.vstack([rows, row])
+
+        size = n_task if self.kind == "selection" else n_action
+        # vector s has size − s − 1 angles and a frame of size − s columns; both are
+        # stored padded with zeros to a common shape
+        self.weights_ = np.zeros((len(weights), size - 1, features.shape[1]))
+        self.frames_ = np.zeros((len(weights), size, size))
+        for s, (w, frame) in enumerate(zip(weights, frames, strict=True)):
+            self.weights_[s, : w.shape[0]] = w
+            self.frames_[s, :, : frame.shape[1]] = frame
+        self.n_constraints_ = len(weights)
+        if self.kind == "selection":
+            self.selection_ = rows
+        self.rank_trace_ = {name: np.array([t[name] for t in terms]) for name in OBJECTIVES}
+        self.rank_scale_ = scale
+        self.n_features_in_ = X.shape[1]
+        self.n_action_ = n_action
+        self.n_task_ = n_task
+        return self
+
+    def _fit_vector(self, features, previous, rows, jacobians, U_ns, U_ts, rng, floor):
+        """Fit one constraint vector orthogonal to those before it.
+
+        The vector is α_n = B_n â(θ_n): B_n an orthonormal basis (n_action × k) of the k
+        directions still free at x_n, â the unit vector of eq. ``alpha-representation``
+        in k dimensions. For ``"selection"``, the free directions are those of task space
+        left by the earlier rows of Λ, and α_n spans the new row of Λ J_n.
+
+        Returns
+        -------
+        weights : ndarray of shape (k - 1, n_features)
+        frame : ndarray of shape (d, k)
+            Columns from which B_n is built (d = n_action, or n_task for selection).
+        row : ndarray of shape (n_task,) or None
+            The new row of Λ (selection kind).
+        alpha : ndarray of shape (n_samples, n_action)
+        """
+        W_ts = None
+        if U_ts is not None:
+            along = np.einsum("nsq,nq->ns", previous, U_ts)
+            W_ts = U_ts - np.einsum("nsq,ns->nq", previous, along)
+        if self.kind == "selection":
+            free = _free_directions(np.eye(rows.shape[1]) - rows.T @ rows, len(rows.T) - len(rows))
+            candidates = self._selection_starts(free, rng)
+        else:
+            mean_projection = np.eye(U_ns.shape[1]) - np.mean(
+                np.einsum("nsq,nsr->nqr", previous, previous), axis=0
+            )
+            free = _free_directions(mean_projection, U_ns.shape[1] - previous.shape[1])
+            candidates = self._unit_starts(free, U_ns, W_ts, rng)
+        k = free.shape[1]
+
+        def make_direction(frame):
+            if self.kind == "selection":
+                row_basis = complement_basis(rows[None], frame)
+
+                def direction(theta, derivative=True):
+                    row_dir = framed_direction(theta[:1], row_basis, derivative=derivative)
+                    v = np.einsum("ntq,t->nq", jacobians, row_dir.alpha[0])
+                    dv = None
+                    if derivative:
+                        dv = np.einsum("ntq,td->nqd", jacobians, row_dir.d_alpha[0])
+                    return orthogonalise(v, dv, previous), row_dir.alpha[0]
+
+            else:
+                basis = complement_basis(previous, frame)
+
+                def direction(theta, derivative=True):
+                    return framed_direction(theta, basis, derivative=derivative), None
+
+            return direction
+
+        n_features = features.shape[1]
+        n_rbf = self.n_basis if self.kind == "state_dependent" else 1
+        start = np.zeros((k - 1, n_features))
+        start[:, :n_rbf] = np.pi / 2  # β sums to one: θ(x) = π/2, â = e_k everywhere
+
+        def fit(candidate, max_iter, weights=start):
+            frame = free @ chart_towards(free.T @ candidate)
+            direction = make_direction(frame)
+            if k == 1:  # one direction left: fixed up to sign, nothing to fit
+                return weights, 0.0, frame
+
+            def evaluate(w: NDArray[np.float64]) -> StructuredResiduals:
+                alpha = direction(features @ w.T)[0]
+                return StructuredResiduals(*vector_residuals(alpha, U_ns, W_ts, self.objective))
+
+            weights, cost = minimise(
+                evaluate, features, weights, max_iter=max_iter, cost_floor=floor
+            )
+            return weights, cost, frame
+
+        if k == 1:
+            best = fit(candidates[0], 0)
+        elif self.kind == "state_dependent" and len(candidates) > 1:
+            screened = [(fit(c, self.screen_iter), c) for c in candidates]
+            (weights, _, _), candidate = min(screened, key=lambda result: result[0][1])
+            best = fit(candidate, self.max_iter, weights)
+        else:
+            best = min((fit(c, self.max_iter) for c in candidates), key=lambda r: r[1])
+
+        weights, _, frame = best
+        alpha, row = make_direction(frame)(features @ weights.T, derivative=False)
+        return weights, frame, row, alpha.alpha
+
+    def _unit_starts(self, free, U_ns, W_ts, rng) -> list[NDArray[np.float64]]:
+        """Start directions: principal directions of the objective, then random ones.
+
+        A constant α minimises αᵀ C α, C built from the terms of the objective in use.
+        """
+        C = np.zeros((U_ns.shape[1], U_ns.shape[1]))
+        if self.objective in ("ns", "combined"):
+            C += U_ns.T @ U_ns
+        if self.objective in ("ts", "combined") and W_ts is not None:
+            C -= W_ts.T @ W_ts
+        _, sub = np.linalg.eigh(free.T @ C @ free)
+        candidates = [free @ sub[:, i] for i in range(sub.shape[1])]
+        random = rng.standard_normal((int(self.n_restarts), free.shape[1]))
+        return candidates + [free @ r for r in random]
+
+    def _selection_starts(self, free, rng) -> list[NDArray[np.float64]]:
+        """Start rows of Λ: the free task-space directions, then random ones."""
+        random = rng.standard_normal((int(self.n_restarts), free.shape[1]))
+        return [free[:, i] for i in range(free.shape[1])] + [free @ r for r in random]
+
+    # --------------------------------------------------------------- prediction
+    def _orthonormal_rows(self, X: ArrayLike) -> NDArray[np.float64]:
+        """Orthonormal constraint vectors α̂_1 … α̂_S at each state, shape (n, S, Q)."""
+        check_is_fitted(self, "n_constraints_")
+        X = check_matrix(X, "X", n_columns=self.n_features_in_)
+        n_samples = X.shape[0]
+        previous = np.zeros((n_samples, 0, self.n_action_))
+        if self.n_constraints_ == 0:
+            return previous
+        if self.kind == "selection":
+            jacobians = self._jacobians(X, self.n_action_, self.n_task_)
+            raw = np.einsum("ntq,st->nsq", jacobians, self.selection_)
+            for s in range(self.n_constraints_):
+                alpha = orthogonalise(raw[:, s], None, previous).alpha
+                previous = np.concatenate([previous, alpha[:, None, :]], axis=1)
+            return previous
+        features = self.basis_.transform(X) if self.basis_ is not None else np.ones((n_samples, 1))
+        for s in range(self.n_constraints_):
+            k = self.n_action_ - s
+            basis = complement_basis(previous, self.frames_[s, :, :k])
+            theta = features @ self.weights_[s, : k - 1].T
+            alpha = framed_direction(theta, basis, derivative=False).alpha
+            previous = np.concatenate([previous, alpha[:, None, :]], axis=1)
+        return previous
+
+    def predict_constraint(self, X: ArrayLike) -> NDArray[np.float64]:
+        """Predict the constraint matrix Ã(x).
+
+        Parameters
+        ----------
+        X : array-like of shape (n_samples, n_state)
+
+        Returns
+        -------
+        ndarray of shape (n_samples, S, n_action)
+            Orthonormal rows α̂_s(x) for the ``state_*`` kinds; Λ J(x) for ``"selection"``.
+            Ã is defined only up to its row space: compare projections, not raw rows.
+        """
+        if getattr(self, "kind", None) == "selection" and hasattr(self, "n_constraints_"):
+            X = check_matrix(X, "X", n_columns=self.n_features_in_)
+            if self.n_constraints_ == 0:
+                return np.zeros((X.shape[0], 0, self.n_action_))
+            jacobians = self._jacobians(X, self.n_action_, self.n_task_)
+            return np.einsum("st,ntq->nsq", self.selection_, jacobians)
+        return self._orthonormal_rows(X)
+
+    def predict_projection(self, X: ArrayLike) -> NDArray[np.float64]:
+        """Predict the null-space projection Ñ(x) = I − Ã⁺Ã.
+
+        Parameters
+        ----------
+        X : array-like of shape (n_samples, n_state)
+
+        Returns
+        -------
+        ndarray of shape (n_samples, n_action, n_action)
+            Symmetric, idempotent, of rank n_action − S.
+        """
+        rows = self._orthonormal_rows(X)
+        return np.eye(self.n_action_) - np.einsum("nsq,nsr->nqr", rows, rows)

@@ -1,0 +1,158 @@
+"""Both steps of the paper's method chained: ũ_ns from (X, U), then Ã, Ñ and S.
+
+Algorithm 1, line 1 is :class:`~cclearn.NullSpaceComponent` (eq. ``learn-uns``); the rest
+is :class:`~cclearn.ConstraintModel` fitted on ũ_ns and ũ_ts = u − ũ_ns.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from sklearn.base import BaseEstimator
+from sklearn.utils.validation import check_is_fitted
+
+from ._validation import check_actions, check_matrix, check_same_rows, make_rng
+from .constraints import ConstraintModel
+from .null_space import NullSpaceComponent
+from .persistence import PersistenceMixin
+
+__all__ = ["ProjectionLearner"]
+
+
+class ProjectionLearner(PersistenceMixin, BaseEstimator):
+    """Learn the null-space projection Ñ(x) from states and actions alone.
+
+    Parameters
+    ----------
+    kind : {"state_dependent", "state_independent", "selection"}, default="state_dependent"
+        Constraint model of step 2 (see :class:`ConstraintModel`).
+    n_basis : int, default=16
+        Radial basis functions of the null-space component (step 1).
+    constraint_basis : int or None, default=None
+        Radial basis functions of a ``"state_dependent"`` constraint; ``None`` uses
+        ``n_basis``.
+    objective, rank_objective, n_constraints, tol, jacobian
+        Passed to :class:`ConstraintModel`.
+    linear_features : bool, default=False
+        Append x to the basis of step 1.
+    width_scale : float, default=1.0
+        Kernel width (both steps) as a multiple of the mean distance between centres.
+    n_restarts : int, default=5
+        Random restarts of step 1 (see :class:`NullSpaceComponent`).
+    random_state : int, RandomState instance or None, default=None
+        Seeds both steps.
+
+    Attributes
+    ----------
+    null_space_ : NullSpaceComponent
+        Fitted step 1.
+    constraint_ : ConstraintModel
+        Fitted step 2.
+    n_constraints_ : int
+        S.
+    n_features_in_ : int
+    n_action_ : int
+    """
+
+    def __init__(
+        self,
+        kind: str = "state_dependent",
+        n_basis: int = 16,
+        *,
+        constraint_basis: int | None = None,
+        objective: str = "ns",
+        rank_objective: str = "combined",
+        n_constraints: int | None = None,
+        tol: float = 1e-2,
+        jacobian: Callable[[NDArray[np.float64]], ArrayLike] | None = None,
+        linear_features: bool = False,
+        width_scale: float = 1.0,
+        n_restarts: int = 5,
+        random_state=None,
+    ):
+        self.kind = kind
+        self.n_basis = n_basis
+        self.constraint_basis = constraint_basis
+        self.objective = objective
+        self.rank_objective = rank_objective
+        self.n_constraints = n_constraints
+        self.tol = tol
+        self.jacobian = jacobian
+        self.linear_features = linear_features
+        self.width_scale = width_scale
+        self.n_restarts = n_restarts
+        self.random_state = random_state
+
+    def _steps(self, rng: np.random.Generator) -> tuple[NullSpaceComponent, ConstraintModel]:
+        seeds = rng.integers(np.iinfo(np.int32).max, size=2)
+        null_space = NullSpaceComponent(
+            self.n_basis,
+            linear_features=self.linear_features,
+            width_scale=self.width_scale,
+            n_restarts=self.n_restarts,
+            random_state=int(seeds[0]),
+        )
+        constraint = ConstraintModel(
+            self.kind,
+            self.n_basis if self.constraint_basis is None else self.constraint_basis,
+            objective=self.objective,
+            rank_objective=self.rank_objective,
+            n_constraints=self.n_constraints,
+            tol=self.tol,
+            jacobian=self.jacobian,
+            width_scale=self.width_scale,
+            random_state=int(seeds[1]),
+        )
+        return null_space, constraint
+
+    def fit(self, X: ArrayLike, U: ArrayLike) -> ProjectionLearner:
+        """Learn ũ_ns, then the constraint and its rank.
+
+        Parameters
+        ----------
+        X : array-like of shape (n_samples, n_state)
+        U : array-like of shape (n_samples, n_action)
+
+        Returns
+        -------
+        self
+        """
+        X = check_matrix(X, "X")
+        U = check_actions(U, "U")
+        check_same_rows(X=X, U=U)
+        null_space, constraint = self._steps(make_rng(self.random_state))
+        # parameters of step 2 are checked before the (longer) step 1 runs
+        constraint._check_params()
+        null_space.fit(X, U)
+        U_ts, U_ns = null_space.decompose(X, U)
+        constraint.fit(X, U_ns, U_ts)
+        self.null_space_ = null_space
+        self.constraint_ = constraint
+        self.n_constraints_ = constraint.n_constraints_
+        self.n_features_in_ = X.shape[1]
+        self.n_action_ = U.shape[1]
+        return self
+
+    def predict_projection(self, X: ArrayLike) -> NDArray[np.float64]:
+        """Predict Ñ(x), shape (n_samples, n_action, n_action)."""
+        check_is_fitted(self, "constraint_")
+        return self.constraint_.predict_projection(X)
+
+    def predict_constraint(self, X: ArrayLike) -> NDArray[np.float64]:
+        """Predict Ã(x), shape (n_samples, S, n_action)."""
+        check_is_fitted(self, "constraint_")
+        return self.constraint_.predict_constraint(X)
+
+    def predict_null_space(self, X: ArrayLike) -> NDArray[np.float64]:
+        """Predict the null-space component ũ_ns(x), shape (n_samples, n_action)."""
+        check_is_fitted(self, "null_space_")
+        return self.null_space_.predict(X)
+
+    def decompose(
+        self, X: ArrayLike, U: ArrayLike
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Split observed actions into (ũ_ts, ũ_ns), each of shape (n_samples, n_action)."""
+        check_is_fitted(self, "null_space_")
+        return self.null_space_.decompose(X, U)

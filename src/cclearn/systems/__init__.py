@@ -1,0 +1,41 @@
+"""Simulated constrained systems with ground truth (Lin & Howard, §4.2-4.3)."""
+
+from ._dataset import ConstrainedDataset
+from .arm import (
+    DEFAULT_DT,
+    DEFAULT_GAIN,
+    DEFAULT_LENGTHS,
+    SELECTION_MATRICES,
+    ThreeLinkArm,
+    make_arm,
+    rollout,
+    selection_rows,
+)
+from .synthetic import make_synthetic
+from .toy import (
+    TASK_GAIN,
+    TOY_POLICIES,
+    limit_cycle_policy,
+    linear_policy,
+    make_toy,
+    sinusoidal_policy,
+)
+
+__all__ = [
+    "DEFAULT_DT",
+    "DEFAULT_GAIN",
+    "DEFAULT_LENGTHS",
+    "SELECTION_MATRICES",
+    "TASK_GAIN",
+    "TOY_POLICIES",
+    "ConstrainedDataset",
+    "ThreeLinkArm",
+    "limit_cycle_policy",
+    "linear_policy",
+    "make_arm",
+    "make_synthetic",
+    "make_toy",
+    "rollout",
+    "selection_rows",
+    "sinusoidal_policy",
+]

@@ -1,0 +1,89 @@
+"""The structured Levenberg–Marquardt solver against SciPy's MINPACK solver."""
+
+import numpy as np
+from numpy.testing import assert_allclose
+from scipy.optimize import least_squares
+
+from cclearn._optimize import StructuredResiduals, gauss_newton_system, minimise
+from cclearn.basis import RadialBasis
+from cclearn.null_space import null_space_residuals
+
+
+def _problem(seed=0, n=60, q=2, m=5):
+    rng = np.random.default_rng(seed)
+    X = rng.uniform(-1, 1, (n, 2))
+    basis = RadialBasis(m).fit(X, rng)
+    features = basis.transform(X)
+    U = rng.standard_normal((n, q))
+    return features, U, rng
+
+
+def _dense_jacobian(evaluated, features):
+    g = evaluated.g
+    return np.einsum("nkp,nm->nkpm", g, features).reshape(g.shape[0] * g.shape[1], -1)
+
+
+def test_gauss_newton_system_equals_dense_products():
+    features, U, rng = _problem()
+    weights = rng.standard_normal((2, features.shape[1]))
+    evaluated = null_space_residuals(weights, features, U)
+    hessian, gradient = gauss_newton_system(evaluated, features)
+    J = _dense_jacobian(evaluated, features)
+    assert_allclose(hessian, J.T @ J, rtol=1e-12, atol=1e-12)
+    assert_allclose(gradient, J.T @ evaluated.residuals.ravel(), rtol=1e-12, atol=1e-12)
+
+
+def test_null_space_jacobian_matches_finite_differences():
+    features, U, rng = _problem(1)
+    weights = rng.standard_normal((2, features.shape[1]))
+    J = _dense_jacobian(null_space_residuals(weights, features, U), features)
+    h = 1e-6
+    numeric = np.empty_like(J)
+    for j in range(weights.size):
+        step = np.zeros(weights.size)
+        step[j] = h
+        plus = null_space_residuals(weights + step.reshape(weights.shape), features, U)
+        minus = null_space_residuals(weights - step.reshape(weights.shape), features, U)
+        numeric[:, j] = (plus.residuals - minus.residuals).ravel() / (2 * h)
+    assert_allclose(J, numeric, atol=1e-6)
+
+
+def test_reaches_the_same_minimum_as_minpack():
+    """A nonlinear fit small enough for MINPACK: both reach the same cost."""
+    features, U, rng = _problem(2, n=80)
+    target = np.tanh(features @ rng.standard_normal((features.shape[1], 2)))
+
+    def evaluate(weights):
+        value = features @ weights.T
+        residuals = np.tanh(value) - target
+        g = np.zeros((len(value), 2, 2))
+        g[:, 0, 0] = 1 - np.tanh(value[:, 0]) ** 2
+        g[:, 1, 1] = 1 - np.tanh(value[:, 1]) ** 2
+        return StructuredResiduals(residuals, g)
+
+    start = 0.1 * rng.standard_normal((2, features.shape[1]))
+    ours, cost = minimise(evaluate, features, start, max_iter=200)
+    reference = least_squares(
+        lambda w: evaluate(w.reshape(start.shape)).residuals.ravel(),
+        start.ravel(),
+        jac=lambda w: _dense_jacobian(evaluate(w.reshape(start.shape)), features),
+        method="lm",
+        xtol=1e-15,
+        ftol=1e-15,
+        gtol=1e-15,
+    )
+    assert cost <= 2 * reference.cost + 1e-20  # reference.cost is ½ Σ r²
+    assert cost < 1e-16
+
+
+def test_cost_floor_stops_early():
+    features, U, rng = _problem(3)
+
+    def evaluate(weights):
+        residuals = features @ weights.T - U
+        g = np.broadcast_to(np.eye(2), (len(U), 2, 2)).copy()
+        return StructuredResiduals(residuals, g)
+
+    start = np.zeros((2, features.shape[1]))
+    _, cost = minimise(evaluate, features, start, cost_floor=np.inf)
+    assert cost == float(np.sum(U**2))
