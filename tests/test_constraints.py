@@ -5,7 +5,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 from cclearn import ConstraintModel, ProjectionLearner
-from cclearn.metrics import nppe, npoe, subspace_distance
+from cclearn.metrics import npoe, nppe, subspace_distance
 from cclearn.systems import ThreeLinkArm, make_arm, make_synthetic, make_toy
 
 

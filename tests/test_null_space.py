@@ -16,7 +16,9 @@ def test_residual_is_the_norm_of_eq_learn_uns():
     U, estimate = rng.standard_normal((20, 3)), rng.standard_normal((20, 3))
     features = np.eye(20)  # one feature per sample: W.T is the estimate itself
     residuals = null_space_residuals(estimate.T, features, U).residuals[:, 0]
-    projection = np.einsum("ni,nj->nij", estimate, estimate) / np.sum(estimate**2, 1)[:, None, None]
+    projection = (
+        np.einsum("ni,nj->nij", estimate, estimate) / np.sum(estimate**2, 1)[:, None, None]
+    )
     direct = np.linalg.norm(np.einsum("nij,nj->ni", projection, U) - estimate, axis=1)
     assert_allclose(np.abs(residuals), direct, rtol=1e-12)
 

@@ -24,6 +24,21 @@ __all__ = [
 ]
 
 
+def _as_float_array(array: Any, name: str) -> NDArray[np.float64]:
+    if hasattr(array, "toarray") or hasattr(array, "tocsr"):
+        raise ValueError(
+            f"{name}: sparse input is not supported; pass a dense array (e.g. X.toarray())."
+        )
+    if np.iscomplexobj(array):
+        raise ValueError(f"{name} must be real-valued; got complex data.")
+    try:
+        return np.array(array, dtype=np.float64, copy=True)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(
+            f"{name} must be a numeric array; got {type(array).__name__}: {exc}"
+        ) from None
+
+
 def check_matrix(
     array: ArrayLike,
     name: str,
@@ -55,12 +70,7 @@ def check_matrix(
         If the array is not numeric, not two-dimensional, has the wrong number of columns,
         too few rows, or contains NaN or infinity.
     """
-    try:
-        out = np.array(array, dtype=np.float64, copy=True)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(
-            f"{name} must be a numeric array; got {type(array).__name__}: {exc}"
-        ) from None
+    out = _as_float_array(array, name)
     if out.ndim != 2:
         raise ValueError(
             f"{name} must be a 2-D array of shape (n_samples, n_features) with rows as samples; "
@@ -114,12 +124,7 @@ def check_stack(
     shape : tuple of three int or None
         Expected shape; ``None`` leaves that axis free.
     """
-    try:
-        out = np.array(array, dtype=np.float64, copy=True)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(
-            f"{name} must be a numeric array; got {type(array).__name__}: {exc}"
-        ) from None
+    out = _as_float_array(array, name)
     expected = "(" + ", ".join("n" if s is None else str(s) for s in shape) + ")"
     if out.ndim != 3 or any(
         s is not None and s != o for s, o in zip(shape, out.shape, strict=False)
@@ -166,6 +171,11 @@ def check_actions(
     A constraint on a one-dimensional action leaves nothing to learn, and all-zero
     actions carry no information about either component.
     """
+    if array is None:
+        raise ValueError(
+            f"{name} is required: this estimator requires y to be passed, but the target y "
+            "is None."
+        )
     out = check_matrix(array, name)
     if out.shape[1] < 2:
         raise ValueError(

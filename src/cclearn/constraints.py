@@ -35,6 +35,7 @@ from ._directions import (
 )
 from ._optimize import StructuredResiduals, minimise, single_threaded_blas
 from ._validation import (
+    check_actions,
     check_choice,
     check_matrix,
     check_nonnegative_float,
@@ -134,6 +135,13 @@ class ConstraintModel(PersistenceMixin, BaseEstimator):
        doi:10.1109/ICRA.2015.7139551.
     """
 
+    def __sklearn_tags__(self):
+        tags = super().__sklearn_tags__()
+        tags.target_tags.required = True
+        tags.target_tags.single_output = False
+        tags.target_tags.multi_output = True
+        return tags
+
     def __init__(
         self,
         kind: str = "state_dependent",
@@ -225,7 +233,9 @@ class ConstraintModel(PersistenceMixin, BaseEstimator):
         """
         self._check_params()
         X = check_matrix(X, "X")
-        U_ns = check_matrix(U_ns, "U_ns")
+        if U_ns is None:
+            check_actions(U_ns, "U_ns")  # raises: U_ns is required
+        U_ns = check_matrix(U_ns, "U_ns")  # all-zero U_ns is reported as fully constrained below
         if U_ns.shape[1] < 2:
             raise ValueError(
                 f"U_ns must have at least 2 columns (action dimensions); got shape {U_ns.shape}."

@@ -135,9 +135,7 @@ def subspace_distance(A_true: ArrayLike, A_pred: ArrayLike) -> NDArray[np.float6
     basis_pred = _row_basis(A_pred)
     # sin of the largest angle is the norm of the part of one basis outside the other;
     # unlike arccos of the cosines it keeps full precision for small angles
-    outside = basis_pred - np.einsum(
-        "nqi,nri,nrj->nqj", basis_true, basis_true, basis_pred
-    )
+    outside = basis_pred - np.einsum("nqi,nri,nrj->nqj", basis_true, basis_true, basis_pred)
     sines = np.linalg.svd(outside, compute_uv=False).max(axis=1)
     return np.arcsin(np.clip(sines, 0.0, 1.0))
 

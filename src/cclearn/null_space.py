@@ -123,6 +123,13 @@ class NullSpaceComponent(PersistenceMixin, BaseEstimator):
        formulation", 2016 (the paper in ``shared/paper``), §3.1.
     """
 
+    def __sklearn_tags__(self):
+        tags = super().__sklearn_tags__()
+        tags.target_tags.required = True
+        tags.target_tags.single_output = False
+        tags.target_tags.multi_output = True
+        return tags
+
     def __init__(
         self,
         n_basis: int = 16,

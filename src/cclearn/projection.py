@@ -56,6 +56,13 @@ class ProjectionLearner(PersistenceMixin, BaseEstimator):
     n_action_ : int
     """
 
+    def __sklearn_tags__(self):
+        tags = super().__sklearn_tags__()
+        tags.target_tags.required = True
+        tags.target_tags.single_output = False
+        tags.target_tags.multi_output = True
+        return tags
+
     def __init__(
         self,
         kind: str = "state_dependent",
