@@ -13,13 +13,14 @@ from __future__ import annotations
 
 import csv
 import os
-import tempfile
 import zipfile
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
+from ._atomic import atomic_output
 
 __all__ = ["parse_columns", "read_columns", "write_columns"]
 
@@ -185,22 +186,12 @@ def write_columns(path: str | os.PathLike, names: Sequence[str], values: ArrayLi
         raise ValueError(
             f"expected values of shape (n_samples, {len(names)}); got shape {values.shape}."
         )
-    directory = path.parent if str(path.parent) else Path(".")
-    if not directory.is_dir():
-        raise ValueError(f"cannot write {str(path)!r}: no such folder {str(directory)!r}.")
-    handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=directory)
-    try:
-        if _is_npz(path):
-            with os.fdopen(handle, "wb") as stream:
-                np.savez(stream, **{name: values[:, i] for i, name in enumerate(names)})
-        else:
-            with os.fdopen(handle, "w", encoding="utf-8") as stream:
-                # 17 significant digits round-trip a float64 exactly
-                np.savetxt(
-                    stream, values, fmt="%.17g", delimiter=",", header=",".join(names), comments=""
-                )
-        os.replace(temporary, path)
-    except BaseException:
-        if os.path.exists(temporary):
-            os.unlink(temporary)
-        raise
+    if _is_npz(path):
+        with atomic_output(path, "wb") as stream:
+            np.savez(stream, **{name: values[:, i] for i, name in enumerate(names)})
+    else:
+        with atomic_output(path, "w") as stream:
+            # 17 significant digits round-trip a float64 exactly
+            np.savetxt(
+                stream, values, fmt="%.17g", delimiter=",", header=",".join(names), comments=""
+            )

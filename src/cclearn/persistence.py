@@ -16,7 +16,6 @@ import hashlib
 import io
 import json
 import os
-import tempfile
 import zipfile
 from collections.abc import Callable
 from pathlib import Path
@@ -24,6 +23,8 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
+
+from ._atomic import atomic_output
 
 __all__ = ["save", "load", "FORMAT_NAME", "FORMAT_VERSION", "PersistenceMixin"]
 
@@ -205,19 +206,8 @@ def save(estimator, path: str | os.PathLike) -> None:
     encoded = json.dumps(document, sort_keys=True).encode("utf-8")
     arrays[_META_KEY] = np.frombuffer(encoded, dtype=np.uint8)
 
-    path = Path(path)
-    directory = path.parent if str(path.parent) else Path(".")
-    handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=directory)
-    try:
-        with os.fdopen(handle, "wb") as stream:
-            np.savez(stream, **arrays)
-            stream.flush()
-            os.fsync(stream.fileno())
-        os.replace(temporary, path)
-    except BaseException:
-        if os.path.exists(temporary):
-            os.unlink(temporary)
-        raise
+    with atomic_output(path, "wb") as stream:
+        np.savez(stream, **arrays)
 
 
 def load(path: str | os.PathLike, *, jacobian: Callable | None = None):

@@ -9,7 +9,6 @@ renamed over ``path``.
 from __future__ import annotations
 
 import os
-import tempfile
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -17,23 +16,16 @@ import numpy as np
 from matplotlib.figure import Figure
 from numpy.typing import ArrayLike
 
+from ._atomic import atomic_output
+
 __all__ = ["plot_errors", "plot_null_space", "save_figure"]
 
 
 def save_figure(figure: Figure, path: str | os.PathLike, *, dpi: int = 120) -> None:
     """Save ``figure`` to ``path`` atomically; the format follows the suffix (e.g. ``.png``)."""
-    path = Path(path)
-    file_format = path.suffix.lstrip(".").lower() or "png"
-    directory = path.parent if str(path.parent) else Path(".")
-    handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=directory)
-    try:
-        with os.fdopen(handle, "wb") as stream:
-            figure.savefig(stream, format=file_format, dpi=dpi)
-        os.replace(temporary, path)
-    except BaseException:
-        if os.path.exists(temporary):
-            os.unlink(temporary)
-        raise
+    file_format = Path(path).suffix.lstrip(".").lower() or "png"
+    with atomic_output(path, "wb") as stream:
+        figure.savefig(stream, format=file_format, dpi=dpi)
 
 
 def plot_errors(

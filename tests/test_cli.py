@@ -1,0 +1,263 @@
+"""The ``cclearn`` command line, run as a subprocess as a user would run it."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+import cclearn
+from cclearn._tabular import read_columns, write_columns
+from cclearn.systems import ThreeLinkArm, make_arm, make_toy
+
+N_SAMPLES = 60
+
+
+def run(*args: str, cwd=None) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "cclearn.cli", *map(str, args)],
+        capture_output=True,
+        text=True,
+        cwd=cwd,
+        timeout=120,
+    )
+
+
+def assert_one_line_error(result: subprocess.CompletedProcess, *fragments: str) -> None:
+    assert result.returncode == 2, result.stderr
+    assert "Traceback" not in result.stderr
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1, result.stderr
+    assert lines[0].startswith("cclearn: error: ")
+    for fragment in fragments:
+        assert fragment in lines[0]
+
+
+def write_csv(path, header, rows) -> None:
+    with open(path, "w", newline="") as stream:
+        writer = csv.writer(stream)
+        writer.writerow(header)
+        writer.writerows(rows)
+
+
+@pytest.fixture(scope="module")
+def toy(tmp_path_factory):
+    """A toy data set as CSV and a model fitted on it by ``cclearn fit``."""
+    folder = tmp_path_factory.mktemp("toy")
+    data = make_toy(N_SAMPLES, random_state=0)
+    csv_path = folder / "toy.csv"
+    write_csv(csv_path, ["x0", "x1", "u0", "u1"], np.hstack([data.X, data.U]).tolist())
+    model_path = folder / "model.npz"
+    fitted = run(
+        "fit", csv_path, "--states", "x0,x1", "--actions", "u0,u1", "--out", model_path,
+        "--n-basis", 8,
+    )  # fmt: skip
+    return {"data": data, "csv": csv_path, "model": model_path, "fit": fitted}
+
+
+def test_console_script_is_installed():
+    executable = shutil.which("cclearn")
+    assert executable is not None
+    result = subprocess.run([executable, "--help"], capture_output=True, text=True, timeout=60)
+    assert result.returncode == 0
+    for command in ("demo", "fit", "predict"):
+        assert command in result.stdout
+
+
+def test_version():
+    result = run("--version")
+    assert result.returncode == 0
+    assert cclearn.__version__ in result.stdout
+
+
+def test_importing_the_library_or_cli_does_not_import_matplotlib():
+    code = "import sys, cclearn, cclearn.cli; print('matplotlib' in sys.modules)"
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert result.stdout.strip() == "False", result.stderr
+
+
+def test_fit_reports_constraints_and_saves_a_loadable_model(toy):
+    assert toy["fit"].returncode == 0, toy["fit"].stderr
+    assert "constraints found: 1" in toy["fit"].stdout
+    assert "<- chosen" in toy["fit"].stdout
+    model = cclearn.load(toy["model"])
+    assert isinstance(model, cclearn.ProjectionLearner)
+    assert model.n_basis == 8
+    assert model.n_features_in_ == 2 and model.n_constraints_ == 1
+
+
+@pytest.mark.parametrize("suffix", [".csv", ".npz"])
+def test_predict_writes_null_space_and_projection(toy, tmp_path, suffix):
+    out = tmp_path / f"prediction{suffix}"
+    result = run("predict", toy["model"], toy["csv"], "--states", "x0,x1", "--out", out)
+    assert result.returncode == 0, result.stderr
+    names = ["u_ns_0", "u_ns_1", "N_0_0", "N_0_1", "N_1_0", "N_1_1"]
+    (values,) = read_columns(out, names)
+    assert values.shape == (N_SAMPLES, 6)
+    if suffix == ".csv":
+        assert out.read_text().splitlines()[0] == ",".join(names)
+    model = cclearn.load(toy["model"])
+    X = toy["data"].X
+    assert_allclose(values[:, :2], model.predict_null_space(X), rtol=1e-12, atol=1e-12)
+    assert_allclose(
+        values[:, 2:], model.predict_projection(X).reshape(N_SAMPLES, 4), rtol=1e-12, atol=1e-12
+    )
+
+
+def test_fit_reads_npz_with_one_matrix_or_several_columns(toy, tmp_path):
+    data = toy["data"]
+    path = tmp_path / "toy.npz"
+    np.savez(path, X=data.X, u0=data.U[:, 0], u1=data.U[:, 1])
+    model_path = tmp_path / "model.npz"
+    result = run(
+        "fit", path, "--states", "X", "--actions", "u0,u1", "--out", model_path, "--n-basis", 8
+    )
+    assert result.returncode == 0, result.stderr
+    # same data, same seed: the same model as fitted from CSV
+    assert_allclose(
+        cclearn.load(model_path).predict_projection(data.X),
+        cclearn.load(toy["model"]).predict_projection(data.X),
+        rtol=1e-10,
+        atol=1e-10,
+    )
+
+
+def test_missing_data_file(tmp_path):
+    result = run("fit", tmp_path / "nope.csv", "--states", "a", "--actions", "b", "--out", "m")
+    assert_one_line_error(result, "no such data file", "nope.csv")
+
+
+def test_missing_model_file(toy, tmp_path):
+    result = run(
+        "predict", tmp_path / "nope.npz", toy["csv"], "--states", "x0,x1", "--out", "p.csv"
+    )
+    assert_one_line_error(result, "no model file")
+
+
+def test_unknown_column(toy, tmp_path):
+    result = run(
+        "fit", toy["csv"], "--states", "x0,speed", "--actions", "u0,u1", "--out", tmp_path / "m"
+    )
+    assert_one_line_error(result, "'speed'", "x0, x1, u0, u1")
+
+
+def test_non_numeric_cell_names_its_line(tmp_path):
+    path = tmp_path / "bad.csv"
+    write_csv(path, ["x0", "x1", "u0", "u1"], [[0.1, 0.2, 0.3, 0.4]] * 5 + [[0.1, "oops", 0, 0]])
+    result = run("fit", path, "--states", "x0,x1", "--actions", "u0,u1", "--out", tmp_path / "m")
+    assert_one_line_error(result, "line 7", "'x1'", "'oops' is not a number")
+
+
+def test_row_with_missing_fields_names_its_line(tmp_path):
+    path = tmp_path / "short.csv"
+    path.write_text("x0,x1,u0,u1\n0,0,0,0\n0,0,0\n")
+    result = run("fit", path, "--states", "x0,x1", "--actions", "u0,u1", "--out", tmp_path / "m")
+    assert_one_line_error(result, "line 3", "3 field(s)")
+
+
+def test_too_few_rows(tmp_path):
+    path = tmp_path / "one.csv"
+    path.write_text("x0,x1,u0,u1\n0.1,0.2,0.3,0.4\n")
+    result = run("fit", path, "--states", "x0,x1", "--actions", "u0,u1", "--out", tmp_path / "m")
+    assert_one_line_error(result, "1 data row(s)")
+
+
+def test_library_value_error_is_one_line(toy, tmp_path):
+    # more basis functions than samples: refused by the library
+    result = run(
+        "fit", toy["csv"], "--states", "x0,x1", "--actions", "u0,u1", "--out", tmp_path / "m",
+        "--n-basis", 500,
+    )  # fmt: skip
+    assert_one_line_error(result)
+    assert not (tmp_path / "m").exists()
+
+
+def test_output_folder_must_exist(toy, tmp_path):
+    out = tmp_path / "missing" / "m.npz"
+    result = run("fit", toy["csv"], "--states", "x0,x1", "--actions", "u0,u1", "--out", out)
+    assert_one_line_error(result, "there is no folder")
+
+
+def test_kind_selection_is_refused_with_a_reason(toy, tmp_path):
+    result = run(
+        "fit", toy["csv"], "--states", "x0,x1", "--actions", "u0,u1", "--out", tmp_path / "m",
+        "--kind", "selection",
+    )  # fmt: skip
+    assert_one_line_error(result, "Jacobian")
+
+
+def test_predict_with_wrong_number_of_states(toy, tmp_path):
+    result = run("predict", toy["model"], toy["csv"], "--states", "x0", "--out", tmp_path / "p")
+    assert_one_line_error(result, "2 state column(s)")
+
+
+def test_demo_writes_numbers_and_figures(tmp_path):
+    out = tmp_path / "demo"
+    result = run("demo", "--trajectories", 5, "--out", out, "--seed", 1)
+    assert result.returncode == 0, result.stderr
+    summary = json.loads((out / "demo.json").read_text())
+    assert len(summary["results"]) == 6
+    for record in summary["results"]:
+        for key in ("nnce", "nppe", "npoe", "fit_seconds"):
+            assert isinstance(record[key], float) and math.isfinite(record[key])
+        assert record["true_n_constraints"] == 2
+    for name in ("errors", "null_space_xz", "null_space_xtheta", "null_space_ztheta"):
+        assert (out / f"{name}.png").stat().st_size > 0
+    table = result.stdout.splitlines()
+    assert table[0].split()[:3] == ["constraint", "method", "S"]
+    rows = [line.split() for line in table if line.split()[:1] in (["xz"], ["xtheta"], ["ztheta"])]
+    assert [row[1:3] for row in rows] == [["learn", "α"], ["learn", "Λ"]] * 3
+
+
+def test_demo_lambda_equals_a_full_selection_learner(tmp_path):
+    """Reusing step 1 of the α learner must give what the Λ learner itself would."""
+    from cclearn.cli import run_demo
+
+    seed, n_trajectories, n_basis = 4, 3, 10
+    summary = run_demo(
+        tmp_path, seed=seed, n_trajectories=n_trajectories, n_basis=n_basis,
+        constraints=("xtheta",), progress=False,
+    )  # fmt: skip
+    record = next(r for r in summary["results"] if r["method"] == "lambda")
+    arm = ThreeLinkArm()
+    train = make_arm("xtheta", n_trajectories, random_state=seed)
+    test_rng = np.random.default_rng(np.random.SeedSequence(seed).spawn(1)[0])
+    test = make_arm("xtheta", n_trajectories, random_state=test_rng)
+    learner = cclearn.ProjectionLearner(
+        kind="selection", jacobian=arm.jacobian, n_basis=n_basis, random_state=seed
+    ).fit(train.X, train.U)
+    projection = learner.predict_projection(test.X)
+    assert record["n_constraints"] == learner.n_constraints_
+    assert_allclose(
+        record["nppe"], cclearn.metrics.nppe(test.N, projection, test.Pi, test.U), rtol=1e-9
+    )
+    assert_allclose(
+        record["npoe"],
+        cclearn.metrics.npoe(projection, test.U_ns, test.U_ts, test.U),
+        rtol=1e-9,
+    )
+
+
+# ------------------------------------------------------------------ data files
+def test_npz_arrays_of_different_lengths_are_refused(tmp_path):
+    path = tmp_path / "ragged.npz"
+    np.savez(path, a=np.zeros(3), b=np.zeros(4))
+    with pytest.raises(ValueError, match="1-D of equal length"):
+        read_columns(path, ["a", "b"])
+
+
+def test_csv_blank_lines_are_skipped_and_values_round_trip(tmp_path):
+    rng = np.random.default_rng(0)
+    values = rng.standard_normal((4, 2))
+    path = tmp_path / "values.csv"
+    write_columns(path, ["a", "b"], values)
+    path.write_text(path.read_text() + "\n\n")
+    (read,) = read_columns(path, ["b", "a"])
+    assert_allclose(read, values[:, ::-1], rtol=0, atol=0)
