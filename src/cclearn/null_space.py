@@ -44,6 +44,9 @@ from .persistence import PersistenceMixin
 
 __all__ = ["NullSpaceComponent", "null_space_residuals"]
 
+# the coarse problem is small: it is searched with more random starts
+_COARSE_RESTARTS, _COARSE_SCREEN, _COARSE_ITER = 2, 1, 1
+
 
 def null_space_residuals(
     weights: NDArray[np.float64], features: NDArray[np.float64], U: NDArray[np.float64]
@@ -220,10 +223,9 @@ class NullSpaceComponent(PersistenceMixin, BaseEstimator):
                 coarse_basis=0,
                 linear_features=self.linear_features,
                 width_scale=self.width_scale,
-                # the coarse problem is small: search it harder
-                n_restarts=4 * n_restarts,
-                screen_iter=3 * self.screen_iter,
-                max_iter=5 * self.max_iter,
+                n_restarts=_COARSE_RESTARTS * n_restarts,
+                screen_iter=_COARSE_SCREEN * self.screen_iter,
+                max_iter=_COARSE_ITER * self.max_iter,
                 min_energy=self.min_energy,
                 random_state=rng,
             )
