@@ -73,9 +73,14 @@ def _random_rows(rng, n, s, q):
 def test_framed_vectors_are_unit_and_orthogonal_to_previous(q, seed):
     rng = np.random.default_rng(seed)
     s_prev = int(rng.integers(0, q))
-    previous = _random_rows(rng, 8, s_prev, q)
+    # earlier rows that vary a little from sample to sample, as learnt ones do
+    base = np.linalg.qr(rng.standard_normal((q, q)))[0]
+    wobble = base[None] + 0.1 * rng.standard_normal((8, q, q))
+    previous = np.swapaxes(np.linalg.qr(wobble)[0][:, :, :s_prev], 1, 2)
     k = q - s_prev
-    frame = np.linalg.qr(rng.standard_normal((q, q)))[0][:, :k]
+    # the frame spans the directions left free on average (as in ConstraintModel)
+    rotation = np.linalg.qr(rng.standard_normal((k, k)))[0]
+    frame = base[:, s_prev:] @ rotation
     basis = complement_basis(previous, frame)
     alpha = framed_direction(rng.uniform(-3, 3, (8, k - 1)), basis).alpha
     assert_allclose(np.linalg.norm(alpha, axis=1), 1.0, atol=1e-10)

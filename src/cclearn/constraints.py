@@ -45,6 +45,7 @@ from ._validation import (
     make_rng,
 )
 from .basis import RadialBasis
+from .null_space import _screening_subset
 from .objectives import OBJECTIVES, objective_terms, vector_residuals
 from .persistence import PersistenceMixin
 
@@ -92,12 +93,12 @@ class ConstraintModel(PersistenceMixin, BaseEstimator):
         Append x to β(x) for ``"state_dependent"``.
     width_scale : float, default=1.0
         Kernel width as a multiple of the mean distance between centres.
-    n_restarts : int, default=3
+    n_restarts : int, default=1
         Random constant directions tried per vector besides the principal ones.
     screen_iter : int, default=10
         Levenberg–Marquardt iterations per start (state-dependent kind) before the best
         is refined.
-    max_iter : int, default=200
+    max_iter : int, default=50
         Cap on iterations of each final fit.
     random_state : int, RandomState instance or None, default=None
 
@@ -154,9 +155,9 @@ class ConstraintModel(PersistenceMixin, BaseEstimator):
         jacobian: Callable[[NDArray[np.float64]], ArrayLike] | None = None,
         linear_features: bool = False,
         width_scale: float = 1.0,
-        n_restarts: int = 3,
+        n_restarts: int = 1,
         screen_iter: int = 10,
-        max_iter: int = 200,
+        max_iter: int = 50,
         random_state=None,
     ):
         self.kind = kind
@@ -355,20 +356,23 @@ class ConstraintModel(PersistenceMixin, BaseEstimator):
             candidates = self._unit_starts(free, U_ns, W_ts, rng)
         k = free.shape[1]
 
-        def make_direction(frame):
+        def make_direction(frame, idx=slice(None)):
+            """α on the samples ``idx`` for the given frame (all samples by default)."""
+            prev = previous[idx]
             if self.kind == "selection":
                 row_basis = complement_basis(rows[None], frame)
+                jac = jacobians[idx]
 
                 def direction(theta, derivative=True):
                     row_dir = framed_direction(theta[:1], row_basis, derivative=derivative)
-                    v = np.einsum("ntq,t->nq", jacobians, row_dir.alpha[0])
+                    v = np.einsum("ntq,t->nq", jac, row_dir.alpha[0])
                     dv = None
                     if derivative:
-                        dv = np.einsum("ntq,td->nqd", jacobians, row_dir.d_alpha[0])
-                    return orthogonalise(v, dv, previous), row_dir.alpha[0]
+                        dv = np.einsum("ntq,td->nqd", jac, row_dir.d_alpha[0])
+                    return orthogonalise(v, dv, prev), row_dir.alpha[0]
 
             else:
-                basis = complement_basis(previous, frame)
+                basis = complement_basis(prev, frame)
 
                 def direction(theta, derivative=True):
                     return framed_direction(theta, basis, derivative=derivative), None
@@ -380,25 +384,29 @@ class ConstraintModel(PersistenceMixin, BaseEstimator):
         start = np.zeros((k - 1, n_features))
         start[:, :n_rbf] = np.pi / 2  # β sums to one: θ(x) = π/2, â = e_k everywhere
 
-        def fit(candidate, max_iter, weights=start):
+        def fit(candidate, max_iter, weights=start, idx=slice(None)):
             frame = free @ chart_towards(free.T @ candidate)
-            direction = make_direction(frame)
             if k == 1:  # one direction left: fixed up to sign, nothing to fit
                 return weights, 0.0, frame
+            direction = make_direction(frame, idx)
+            F, target_ns = features[idx], U_ns[idx]
+            target_ts = None if W_ts is None else W_ts[idx]
 
             def evaluate(w: NDArray[np.float64]) -> StructuredResiduals:
-                alpha = direction(features @ w.T)[0]
-                return StructuredResiduals(*vector_residuals(alpha, U_ns, W_ts, self.objective))
+                alpha = direction(F @ w.T)[0]
+                return StructuredResiduals(
+                    *vector_residuals(alpha, target_ns, target_ts, self.objective)
+                )
 
-            weights, cost = minimise(
-                evaluate, features, weights, max_iter=max_iter, cost_floor=floor
-            )
+            weights, cost = minimise(evaluate, F, weights, max_iter=max_iter, cost_floor=floor)
             return weights, cost, frame
 
         if k == 1:
             best = fit(candidates[0], 0)
         elif self.kind == "state_dependent" and len(candidates) > 1:
-            screened = [(fit(c, self.screen_iter), c) for c in candidates]
+            # screen on at most SCREEN_SAMPLES samples, refine the winner on all
+            subset = _screening_subset(len(U_ns), rng)
+            screened = [(fit(c, self.screen_iter, idx=subset), c) for c in candidates]
             (weights, _, _), candidate = min(screened, key=lambda result: result[0][1])
             best = fit(candidate, self.max_iter, weights)
         else:

@@ -44,6 +44,17 @@ from .persistence import PersistenceMixin
 
 __all__ = ["NullSpaceComponent", "null_space_residuals"]
 
+# Starts are compared on a random subset of at most this many samples: enough to tell a
+# consistent solution from a degenerate one, and it keeps 100,000-sample fits fast.
+SCREEN_SAMPLES = 5_000
+
+
+def _screening_subset(n_samples: int, rng: np.random.Generator) -> NDArray[np.intp]:
+    if n_samples <= SCREEN_SAMPLES:
+        return np.arange(n_samples)
+    return np.sort(rng.choice(n_samples, SCREEN_SAMPLES, replace=False))
+
+
 # the coarse problem is small: it is searched with more random starts
 _COARSE_RESTARTS, _COARSE_SCREEN, _COARSE_ITER = 2, 1, 1
 
@@ -97,8 +108,9 @@ class NullSpaceComponent(PersistenceMixin, BaseEstimator):
         for ``screen_iter`` iterations; the lowest-cost one is then refined.
     screen_iter : int, default=10
         Levenberg–Marquardt iterations given to each start.
-    max_iter : int, default=200
-        Cap on iterations of the final refinement.
+    max_iter : int, default=50
+        Cap on iterations of the final refinement. More rarely helps: the accuracy of
+        ũ_ns is set by which start wins, not by the last digits of the cost.
     min_energy : float, default=0.01
         Starts whose fitted ũ_ns carries less than this share of the energy Σ‖u‖² are
         taken for the degenerate solution ũ → 0 and passed over (unless all are).
@@ -142,7 +154,7 @@ class NullSpaceComponent(PersistenceMixin, BaseEstimator):
         width_scale: float = 1.0,
         n_restarts: int = 5,
         screen_iter: int = 10,
-        max_iter: int = 200,
+        max_iter: int = 50,
         min_energy: float = 0.01,
         random_state=None,
     ):
@@ -212,6 +224,14 @@ class NullSpaceComponent(PersistenceMixin, BaseEstimator):
         def fit_features(target: NDArray[np.float64]) -> NDArray[np.float64]:
             return np.linalg.lstsq(features, target, rcond=None)[0].T
 
+        # starts are screened (and the coarse model fitted) on at most SCREEN_SAMPLES
+        # samples; only the winner is refined on all of them
+        subset = _screening_subset(len(U), rng)
+        X_screen, U_screen, F_screen = X[subset], U[subset], features[subset]
+
+        def evaluate_screen(weights: NDArray[np.float64]) -> StructuredResiduals:
+            return null_space_residuals(weights, F_screen, U_screen)
+
         floor = 1e-20 * float(np.sum(U**2))
         starts = [fit_features(U)]
         n_coarse = self._coarse_basis()
@@ -229,7 +249,7 @@ class NullSpaceComponent(PersistenceMixin, BaseEstimator):
                 min_energy=self.min_energy,
                 random_state=rng,
             )
-            coarse.fit(X, U)
+            coarse.fit(X_screen, U_screen)
             starts.append(fit_features(coarse.predict(X)))
         scale = np.sqrt(np.mean(U**2, axis=0))[:, None]
         for _ in range(n_restarts):
@@ -237,24 +257,33 @@ class NullSpaceComponent(PersistenceMixin, BaseEstimator):
             start[:, : self.n_basis] = scale * rng.standard_normal((U.shape[1], self.n_basis))
             starts.append(start)
         screened = [
-            minimise(evaluate, features, start, max_iter=self.screen_iter, cost_floor=floor)
+            minimise(evaluate_screen, F_screen, start, max_iter=self.screen_iter, cost_floor=floor)
             for start in starts
         ]
-        best = self._choose(screened, features, U)
-        refined = minimise(evaluate, features, best[0], max_iter=self.max_iter, cost_floor=floor)
-        return self._choose([refined, best], features, U)
+        best = self._choose(screened, F_screen, U_screen)[0]
+        refined = minimise(evaluate, features, best, max_iter=self.max_iter, cost_floor=floor)
+        unrefined = (best, float(np.sum(evaluate(best).residuals ** 2)))
+        return self._choose([refined, unrefined], features, U)
 
     def _choose(self, candidates, features, U):
-        """Lowest cost among candidates that did not collapse towards ũ ≡ 0.
+        """The candidate with the lowest cost per unit of null-space energy.
 
-        As ũ shrinks along a direction orthogonal to u, the residual tends to 0 as well:
-        eq. ``learn-uns`` cannot tell "no null-space motion" from the truth. Candidates
-        whose null-space energy is below ``min_energy`` times that of U are passed over
-        unless every candidate is.
+        As ũ shrinks along directions orthogonal to u, the cost of eq. ``learn-uns``
+        shrinks too: the raw cost prefers "almost no null-space motion" whenever the true
+        ũ_ns is not exactly representable (measured: sinusoidal toy policy, NNCE 0.95 with
+        the raw cost against 0.50 with this ratio). Comparing Σ r² / Σ ‖ũ‖² removes that
+        pull; candidates below ``min_energy`` of the action energy are passed over unless
+        every candidate is.
+
+        Parameters
+        ----------
+        candidates : list of (weights, cost)
         """
         threshold = self.min_energy * float(np.sum(U**2))
-        valid = [c for c in candidates if float(np.sum((features @ c[0].T) ** 2)) >= threshold]
-        return min(valid or candidates, key=lambda result: result[1])
+        energies = [float(np.sum((features @ c[0].T) ** 2)) for c in candidates]
+        valid = [i for i, e in enumerate(energies) if e >= threshold] or range(len(candidates))
+        best = min(valid, key=lambda i: candidates[i][1] / max(energies[i], 1e-300))
+        return candidates[best]
 
     def _coarse_basis(self) -> int:
         if self.coarse_basis is None:

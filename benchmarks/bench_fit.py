@@ -1,0 +1,85 @@
+"""Time full ProjectionLearner fits at the sizes of the issue's speed targets.
+
+Run on demand:  python benchmarks/bench_fit.py [--repeats 5] [--skip-large]
+
+Prints a Markdown table: median and spread of wall-clock seconds over the repeats, and the
+peak resident memory of the process after each case (the 100,000-point case runs in its own
+process so that its memory is its own).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import resource
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+CASES = {
+    "toy": "toy system, 150 points, 2-D action, 16 basis functions",
+    "arm": "three-link arm, 2,500 points, 3-D action, 100 basis functions",
+    "large": "three-link arm, 100,000 points, 3-D action, 100 basis functions",
+}
+
+
+def _data(case: str, seed: int):
+    from cclearn.systems import make_arm, make_toy
+
+    if case == "toy":
+        return make_toy(150, "limit_cycle", random_state=seed), 16
+    if case == "arm":
+        return make_arm("xz", n_trajectories=50, random_state=seed), 100
+    return make_arm("xz", n_trajectories=2000, random_state=seed), 100
+
+
+def run_case(case: str, repeats: int) -> dict:
+    from cclearn import ProjectionLearner
+
+    times, found = [], []
+    for seed in range(repeats):
+        data, n_basis = _data(case, seed)
+        model = ProjectionLearner(n_basis=n_basis, random_state=seed)
+        start = time.perf_counter()
+        model.fit(data.X, data.U)
+        times.append(time.perf_counter() - start)
+        found.append(model.n_constraints_)
+    peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    return {"case": case, "times": times, "n_constraints": found, "peak_mb": peak_mb}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--skip-large", action="store_true")
+    parser.add_argument("--case", choices=sorted(CASES), help=argparse.SUPPRESS)
+    args = parser.parse_args()
+    if args.case:  # child process: one case, JSON on stdout
+        print(json.dumps(run_case(args.case, args.repeats)))
+        return
+    rows = []
+    for case in CASES:
+        if case == "large" and args.skip_large:
+            continue
+        repeats = 1 if case == "large" else args.repeats
+        out = subprocess.run(
+            [sys.executable, __file__, "--case", case, "--repeats", str(repeats)],
+            check=True,
+            capture_output=True,
+            text=True,
+        ).stdout
+        rows.append(json.loads(out.strip().splitlines()[-1]))
+    print("| case | runs | median s | min s | max s | S found | peak memory MB |")
+    print("|---|---|---|---|---|---|---|")
+    for row in rows:
+        t = np.array(row["times"])
+        print(
+            f"| {CASES[row['case']]} | {len(t)} | {np.median(t):.3f} | {t.min():.3f} | "
+            f"{t.max():.3f} | {sorted(set(row['n_constraints']))} | {row['peak_mb']:.0f} |"
+        )
+
+
+if __name__ == "__main__":
+    main()
