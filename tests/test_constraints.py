@@ -17,12 +17,12 @@ def _assert_projection(N, rank):
 
 
 CONSTANT_CASES = [(q, s) for q in range(2, 7) for s in range(q)]
-# Known limitation: with six action dimensions and four or five state-dependent
-# constraints the greedy one-vector-at-a-time fit stops at NPOE 1e-6 to 1e-2 (the later
-# vectors must follow a complement that a smooth angle field represents only roughly).
+# Known limitation: with six action dimensions and five state-dependent constraints the
+# greedy one-vector-at-a-time fit stops at NPOE ~1e-2 (the last vectors must follow a
+# complement that a smooth angle field represents only roughly).
 VARYING_CASES = [
     (q, s)
-    if (q, s) not in {(6, 4), (6, 5)}
+    if (q, s) != (6, 5)
     else pytest.param(q, s, marks=pytest.mark.xfail(reason="greedy fit, see comment"))
     for q in range(2, 7)
     for s in range(q)

@@ -28,6 +28,7 @@ from sklearn.base import BaseEstimator
 from sklearn.utils.validation import check_is_fitted
 
 from ._directions import (
+    Direction,
     chart_towards,
     complement_basis,
     framed_direction,
@@ -45,6 +46,7 @@ from ._validation import (
     make_rng,
 )
 from .basis import RadialBasis
+from .hypersphere import unit_vector, unit_vector_jacobian
 from .null_space import _screening_subset
 from .objectives import OBJECTIVES, objective_terms, vector_residuals
 from .persistence import PersistenceMixin
@@ -52,6 +54,17 @@ from .persistence import PersistenceMixin
 __all__ = ["ConstraintModel", "KINDS"]
 
 KINDS = ("state_dependent", "state_independent", "selection")
+
+
+def _charted_direction(theta, chart, previous, derivative: bool) -> Direction:
+    """α_n = normalise(N_prev,n R â(θ_n)) with its derivative (constraint vectors in
+    action space). The projection N_prev keeps α orthogonal to the earlier vectors; it is
+    singular only where R â(θ_n) falls into their span, which the angles themselves
+    control and the fit avoids (a fixed basis of the free directions would instead break
+    wherever the earlier vectors swing into it)."""
+    raw = unit_vector(theta) @ chart.T
+    d_raw = np.einsum("qk,nkd->nqd", chart, unit_vector_jacobian(theta)) if derivative else None
+    return orthogonalise(raw, d_raw, previous)
 
 
 def _free_directions(projection: NDArray[np.float64], k: int) -> NDArray[np.float64]:
@@ -107,13 +120,13 @@ class ConstraintModel(PersistenceMixin, BaseEstimator):
     n_constraints_ : int
         S, the number of constraint vectors kept.
     weights_ : ndarray of shape (S, d - 1, n_features)
-        W_s, the angle weights of each vector (n_features = 1 for constant kinds; vector s
-        uses the first d − s − 1 rows, the rest are zero).
+        W_s, the angle weights of each vector (n_features = 1 for constant kinds; for
+        ``"selection"`` row s of Λ uses the first d − s − 1 rows, the rest are zero).
     frames_ : ndarray of shape (S, d, d)
-        Columns F_s from which the basis B_s(x) of the directions still free for vector s
-        is built (d = n_action, or n_task for ``"selection"``; padded with zeros). The
-        start direction of each fit is B e_k, at angles (π/2, …), a quarter turn away
-        from every singularity of eq. ``alpha-representation``.
+        Fixed rotations R_s (vector s is normalise(N_prev R_s â(θ_s(x))), d = n_action),
+        or for ``"selection"`` the bases of the free task-space directions (d = n_task,
+        padded with zeros). Each fit starts at angles (π/2, …), a quarter turn away from
+        every singularity of eq. ``alpha-representation``.
     selection_ : ndarray of shape (S, n_task)
         Λ, for ``kind="selection"`` only.
     rank_trace_ : dict of str to ndarray of shape (n_tried + 1,)
@@ -327,16 +340,17 @@ class ConstraintModel(PersistenceMixin, BaseEstimator):
     def _fit_vector(self, features, previous, rows, jacobians, U_ns, U_ts, rng, floor):
         """Fit one constraint vector orthogonal to those before it.
 
-        The vector is α_n = B_n â(θ_n): B_n an orthonormal basis (n_action × k) of the k
-        directions still free at x_n, â the unit vector of eq. ``alpha-representation``
-        in k dimensions. For ``"selection"``, the free directions are those of task space
-        left by the earlier rows of Λ, and α_n spans the new row of Λ J_n.
+        The vector is α_n = normalise(N_prev,n R â(θ_n)), â the unit vector of eq.
+        ``alpha-representation`` and R a fixed rotation taking the start direction to
+        â(π/2, …, π/2), a quarter turn from every singularity of the angles. For
+        ``"selection"`` the new row of Λ is B â(θ) with B a basis of the task-space
+        directions left by the earlier rows, and α_n spans the new row of Λ J_n.
 
         Returns
         -------
         weights : ndarray of shape (k - 1, n_features)
-        frame : ndarray of shape (d, k)
-            Columns from which B_n is built (d = n_action, or n_task for selection).
+        frame : ndarray of shape (n_action, n_action) or (n_task, k)
+            R, or for selection the basis B of the free task-space directions.
         row : ndarray of shape (n_task,) or None
             The new row of Λ (selection kind).
         alpha : ndarray of shape (n_samples, n_action)
@@ -372,20 +386,23 @@ class ConstraintModel(PersistenceMixin, BaseEstimator):
                     return orthogonalise(v, dv, prev), row_dir.alpha[0]
 
             else:
-                basis = complement_basis(prev, frame)
 
                 def direction(theta, derivative=True):
-                    return framed_direction(theta, basis, derivative=derivative), None
+                    return _charted_direction(theta, frame, prev, derivative), None
 
             return direction
 
         n_features = features.shape[1]
         n_rbf = self.n_basis if self.kind == "state_dependent" else 1
-        start = np.zeros((k - 1, n_features))
+        n_angles = k - 1 if self.kind == "selection" else U_ns.shape[1] - 1
+        start = np.zeros((n_angles, n_features))
         start[:, :n_rbf] = np.pi / 2  # β sums to one: θ(x) = π/2, â = e_k everywhere
 
         def fit(candidate, max_iter, weights=start, idx=slice(None)):
-            frame = free @ chart_towards(free.T @ candidate)
+            if self.kind == "selection":
+                frame = free @ chart_towards(free.T @ candidate)
+            else:
+                frame = chart_towards(candidate)
             if k == 1:  # one direction left: fixed up to sign, nothing to fit
                 return weights, 0.0, frame
             direction = make_direction(frame, idx)
@@ -454,10 +471,8 @@ class ConstraintModel(PersistenceMixin, BaseEstimator):
             return previous
         features = self.basis_.transform(X) if self.basis_ is not None else np.ones((n_samples, 1))
         for s in range(self.n_constraints_):
-            k = self.n_action_ - s
-            basis = complement_basis(previous, self.frames_[s, :, :k])
-            theta = features @ self.weights_[s, : k - 1].T
-            alpha = framed_direction(theta, basis, derivative=False).alpha
+            theta = features @ self.weights_[s].T
+            alpha = _charted_direction(theta, self.frames_[s], previous, False).alpha
             previous = np.concatenate([previous, alpha[:, None, :]], axis=1)
         return previous
 
