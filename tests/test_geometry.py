@@ -128,3 +128,34 @@ def test_objective_residual_derivatives_match_finite_differences():
             return vector_residuals(direction, U_ns, W_ts, objective)[0]
 
         assert_allclose(g, _numeric_jacobian(residuals, theta), atol=1e-7)
+
+
+def test_constraint_vector_derivatives_match_finite_differences():
+    """The two ways ConstraintModel builds a vector, differentiated analytically."""
+    from cclearn.constraints import _charted_direction
+
+    rng = np.random.default_rng(4)
+    n, q = 6, 4
+    previous = _random_rows(rng, n, 2, q)
+    chart = chart_towards(rng.standard_normal(q))
+    theta = rng.uniform(0.3, 2.8, (n, q - 1))
+    analytic = _charted_direction(theta, chart, previous, True).d_alpha
+    numeric = _numeric_jacobian(
+        lambda t: _charted_direction(t, chart, previous, False).alpha, theta
+    )
+    assert_allclose(analytic, numeric, atol=1e-7)
+
+    # a selection row: λ = B â(θ) in task space, α_n = normalise(N_prev J_nᵀ λ)
+    jacobians = rng.standard_normal((n, 3, q))
+    rows = np.array([[1.0, 0.0, 0.0]])
+    basis = complement_basis(rows[None], np.eye(3)[:, 1:])
+
+    def alpha(t, derivative):
+        row = framed_direction(t[:1], basis, derivative=derivative)
+        v = np.einsum("ntq,t->nq", jacobians, row.alpha[0])
+        dv = np.einsum("ntq,td->nqd", jacobians, row.d_alpha[0]) if derivative else None
+        return orthogonalise(v, dv, previous[:, :1])
+
+    angle = np.full((n, 1), 0.7)
+    numeric = _numeric_jacobian(lambda t: alpha(t, False).alpha, angle)
+    assert_allclose(alpha(angle, True).d_alpha, numeric, atol=1e-7)
