@@ -24,9 +24,9 @@ from collections.abc import Callable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from sklearn.base import BaseEstimator
 from sklearn.utils.validation import check_is_fitted
 
+from ._base import ActionEstimator
 from ._directions import (
     Direction,
     chart_towards,
@@ -49,7 +49,6 @@ from .basis import RadialBasis
 from .hypersphere import unit_vector, unit_vector_jacobian
 from .null_space import _screening_subset
 from .objectives import OBJECTIVES, objective_terms, vector_residuals
-from .persistence import PersistenceMixin
 
 __all__ = ["ConstraintModel", "KINDS"]
 
@@ -73,7 +72,7 @@ def _free_directions(projection: NDArray[np.float64], k: int) -> NDArray[np.floa
     return vectors[:, ::-1][:, :k]
 
 
-class ConstraintModel(PersistenceMixin, BaseEstimator):
+class ConstraintModel(ActionEstimator):
     """Learn Ã(x) and Ñ(x) = I − Ã⁺Ã one constraint vector at a time (Algorithm 1).
 
     Parameters
@@ -148,13 +147,6 @@ class ConstraintModel(PersistenceMixin, BaseEstimator):
     .. [2] Lin, Howard and Vijayakumar, "Learning null space projections", ICRA 2015,
        doi:10.1109/ICRA.2015.7139551.
     """
-
-    def __sklearn_tags__(self):
-        tags = super().__sklearn_tags__()
-        tags.target_tags.required = True
-        tags.target_tags.single_output = False
-        tags.target_tags.multi_output = True
-        return tags
 
     def __init__(
         self,

@@ -27,9 +27,9 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from sklearn.base import BaseEstimator
 from sklearn.utils.validation import check_is_fitted
 
+from ._base import ActionEstimator
 from ._optimize import StructuredResiduals, minimise, single_threaded_blas
 from ._validation import (
     check_actions,
@@ -40,7 +40,6 @@ from ._validation import (
     make_rng,
 )
 from .basis import RadialBasis
-from .persistence import PersistenceMixin
 
 __all__ = ["NullSpaceComponent", "null_space_residuals"]
 
@@ -87,7 +86,7 @@ def null_space_residuals(
     return StructuredResiduals(residuals[:, None], g[:, None, :])
 
 
-class NullSpaceComponent(PersistenceMixin, BaseEstimator):
+class NullSpaceComponent(ActionEstimator):
     """Learn ũ_ns(x) = W β(x) from states and actions by eq. ``learn-uns``.
 
     Parameters
@@ -106,7 +105,7 @@ class NullSpaceComponent(PersistenceMixin, BaseEstimator):
     n_restarts : int, default=5
         Random starts tried besides the regression and coarse starts. Every start is run
         for ``screen_iter`` iterations; the lowest-cost one is then refined.
-    screen_iter : int, default=10
+    screen_iter : int, default=5
         Levenberg–Marquardt iterations given to each start.
     max_iter : int, default=50
         Cap on iterations of the final refinement. More rarely helps: the accuracy of
@@ -138,13 +137,6 @@ class NullSpaceComponent(PersistenceMixin, BaseEstimator):
        formulation", 2016 (the paper in ``shared/paper``), §3.1.
     """
 
-    def __sklearn_tags__(self):
-        tags = super().__sklearn_tags__()
-        tags.target_tags.required = True
-        tags.target_tags.single_output = False
-        tags.target_tags.multi_output = True
-        return tags
-
     def __init__(
         self,
         n_basis: int = 16,
@@ -153,7 +145,7 @@ class NullSpaceComponent(PersistenceMixin, BaseEstimator):
         linear_features: bool = False,
         width_scale: float = 1.0,
         n_restarts: int = 5,
-        screen_iter: int = 10,
+        screen_iter: int = 5,
         max_iter: int = 50,
         min_energy: float = 0.01,
         random_state=None,

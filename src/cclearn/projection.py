@@ -10,18 +10,17 @@ from collections.abc import Callable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from sklearn.base import BaseEstimator
 from sklearn.utils.validation import check_is_fitted
 
+from ._base import ActionEstimator
 from ._validation import check_actions, check_matrix, check_same_rows, make_rng
 from .constraints import ConstraintModel
 from .null_space import NullSpaceComponent
-from .persistence import PersistenceMixin
 
 __all__ = ["ProjectionLearner"]
 
 
-class ProjectionLearner(PersistenceMixin, BaseEstimator):
+class ProjectionLearner(ActionEstimator):
     """Learn the null-space projection Ñ(x) from states and actions alone.
 
     Parameters
@@ -55,13 +54,6 @@ class ProjectionLearner(PersistenceMixin, BaseEstimator):
     n_features_in_ : int
     n_action_ : int
     """
-
-    def __sklearn_tags__(self):
-        tags = super().__sklearn_tags__()
-        tags.target_tags.required = True
-        tags.target_tags.single_output = False
-        tags.target_tags.multi_output = True
-        return tags
 
     def __init__(
         self,
