@@ -1,4 +1,4 @@
-"""The ``cclearn`` command line: ``demo``, ``fit`` and ``predict``.
+"""The ``cclearn`` command line: ``demo``, ``fit``, ``predict`` and ``reproduce``.
 
 It sits on top of the library and adds no learning of its own. Every failure the user can
 cause (a missing file, an unknown column, a non-numeric cell, too few rows, an invalid
@@ -452,6 +452,72 @@ def predict(model_path: Path, data: Path, states: list[str], out_path: Path) -> 
     values = np.hstack([null_space, projection.reshape(X.shape[0], -1)])
     write_columns(out_path, names, values)
     click.echo(f"wrote {values.shape[0]} rows x {values.shape[1]} columns to {out_path}")
+
+
+# ---------------------------------------------------------------------- reproduce
+class _OneLineUsage(click.Command):
+    """Reports a bad option or argument as one line ``cclearn: error: …``, exit status 2."""
+
+    def make_context(self, info_name, args, parent=None, **extra) -> click.Context:
+        try:
+            return super().make_context(info_name, args, parent=parent, **extra)
+        except click.UsageError as exc:
+            raise CliError(exc.format_message()) from None
+
+
+def _reproduce_names() -> list[str]:
+    # the names are fixed; listing them here keeps ``cclearn --help`` from importing
+    # joblib and matplotlib through the experiments subpackage
+    return ["toy", "arm", "rank", "sweep-size", "sweep-noise", "trajectories", "all"]
+
+
+@cli.command(cls=_OneLineUsage)
+@click.argument("experiment", type=click.Choice(_reproduce_names()), metavar="EXPERIMENT")
+@click.option(
+    "--trials",
+    type=click.IntRange(min=1),
+    default=50,
+    show_default=True,
+    help="Trials per setting; trial k is seeded by SeedSequence(SEED).spawn(TRIALS)[k].",
+)
+@click.option("--seed", type=int, default=0, show_default=True, help="Random seed.")
+@click.option(
+    "--jobs",
+    type=click.IntRange(min=1),
+    default=2,
+    show_default=True,
+    help="Worker processes for the trials.",
+)
+@click.option(
+    "--out",
+    "out_dir",
+    type=click.Path(file_okay=False, path_type=Path),
+    default=Path("cclearn-results"),
+    show_default=True,
+    metavar="DIR",
+    help="Folder for <name>.json, <name>.md and <name>.png.",
+)
+def reproduce(experiment: str, trials: int, seed: int, jobs: int, out_dir: Path) -> None:
+    """Reproduce a table or figure of the paper (§4), or all of them.
+
+    toy: Table 1; arm: Table 2; rank: Fig. 4; sweep-size and sweep-noise: Fig. 6;
+    trajectories: Fig. 7. Writes DIR/<name>.json, DIR/<name>.md (the paper's values
+    beside ours) and DIR/<name>.png.
+    """
+    from .experiments import EXPERIMENTS
+
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise CliError(
+            f"cannot create the output folder {str(out_dir)!r}: {exc.strerror}."
+        ) from None
+    names = list(EXPERIMENTS) if experiment == "all" else [experiment]
+    started = time.perf_counter()
+    for name in names:
+        EXPERIMENTS[name](out_dir, trials=trials, seed=seed, jobs=jobs)
+        click.echo((out_dir / f"{name}.md").read_text(encoding="utf-8"))
+    click.echo(f"total {time.perf_counter() - started:.1f} s; results and figures in {out_dir}")
 
 
 def main(argv: Sequence[str] | None = None) -> None:

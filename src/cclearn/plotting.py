@@ -18,7 +18,14 @@ from numpy.typing import ArrayLike
 
 from ._atomic import atomic_output
 
-__all__ = ["plot_errors", "plot_null_space", "save_figure"]
+__all__ = [
+    "plot_errors",
+    "plot_null_space",
+    "plot_paths",
+    "plot_rank_traces",
+    "plot_sweep",
+    "save_figure",
+]
 
 
 def save_figure(figure: Figure, path: str | os.PathLike, *, dpi: int = 120) -> None:
@@ -132,6 +139,172 @@ def plot_null_space(
         axis.set_ylabel(names[i])
         axis.grid(alpha=0.3)
     axes[-1].set_xlabel("time [s]")
+    axes[0].legend(loc="best", fontsize="small")
+    if title:
+        figure.suptitle(title)
+    save_figure(figure, path)
+
+
+def plot_rank_traces(
+    traces: Mapping[str, Sequence[Sequence[float]]],
+    path: str | os.PathLike,
+    *,
+    true_rank: int | None = None,
+    title: str | None = None,
+) -> None:
+    """Rank objectives against the number of constraint vectors S, one panel per objective.
+
+    Parameters
+    ----------
+    traces : mapping of str to sequence of sequences of float
+        Per objective label, one trace per trial: the objective for S = 0, 1, … (traces
+        may differ in length).
+    path : str or path-like
+        Output file.
+    true_rank : int, optional
+        Marked with a vertical dotted line.
+    title : str, optional
+    """
+    if not traces:
+        raise ValueError("traces must hold at least one objective; got none.")
+    figure = Figure(figsize=(3.4 * len(traces) + 0.6, 3.4), layout="constrained")
+    axes = figure.subplots(1, len(traces), squeeze=False)[0]
+    for axis, (label, runs) in zip(axes, traces.items(), strict=True):
+        for k, run in enumerate(runs):
+            values = np.asarray(run, dtype=np.float64)
+            axis.plot(
+                np.arange(values.size),
+                values,
+                marker="o",
+                color="tab:blue",
+                alpha=max(0.1, 1.0 / np.sqrt(max(len(runs), 1))),
+                label="trials" if k == 0 else None,
+            )
+        if true_rank is not None:
+            axis.axvline(true_rank, color="black", linestyle=":", label=f"true S = {true_rank}")
+        axis.set_title(label)
+        axis.set_xlabel("S (constraint vectors)")
+        axis.grid(alpha=0.3)
+        axis.xaxis.get_major_locator().set_params(integer=True)
+    axes[0].set_ylabel("objective / total energy")
+    axes[0].legend(loc="best", fontsize="small")
+    if title:
+        figure.suptitle(title)
+    save_figure(figure, path)
+
+
+def plot_sweep(
+    x: ArrayLike,
+    curves: Mapping[str, tuple[ArrayLike, ArrayLike]],
+    path: str | os.PathLike,
+    *,
+    xlabel: str,
+    log_x: bool = False,
+    title: str | None = None,
+) -> None:
+    """Errors (mean ± s.d.) against a swept parameter, on a log error axis.
+
+    Parameters
+    ----------
+    x : array-like of shape (n_points,)
+        Values of the swept parameter.
+    curves : mapping of str to (array-like, array-like), each of shape (n_points,)
+        Per label, the means and standard deviations; ``None`` or non-positive means
+        are left out (a log axis cannot show them).
+    path : str or path-like
+        Output file.
+    xlabel : str
+    log_x : bool, default=False
+        Log scale on the x axis too.
+    title : str, optional
+    """
+    x = np.asarray(x, dtype=np.float64)
+    if x.ndim != 1:
+        raise ValueError(f"x must have shape (n_points,); got {x.shape}.")
+    figure = Figure(figsize=(5.6, 4.0), layout="constrained")
+    axis = figure.subplots()
+    for label, (means, sds) in curves.items():
+        means = np.array(means, dtype=np.float64)
+        sds = np.array(sds, dtype=np.float64)
+        if means.shape != x.shape or sds.shape != x.shape:
+            raise ValueError(
+                f"curves[{label!r}] must hold means and s.d. of shape {x.shape}; "
+                f"got {means.shape} and {sds.shape}."
+            )
+        shown = np.isfinite(means) & (means > 0)
+        line = axis.plot(x[shown], means[shown], marker="o", label=label)[0]
+        sds = np.nan_to_num(sds[shown])
+        # the lower edge is clipped so that a large s.d. does not vanish below the log axis
+        lower = np.maximum(means[shown] - sds, means[shown] * 1e-3)
+        axis.fill_between(x[shown], lower, means[shown] + sds, color=line.get_color(), alpha=0.2)
+    axis.set_yscale("log")
+    if log_x:
+        axis.set_xscale("log")
+    axis.set_xlabel(xlabel)
+    axis.set_ylabel("normalised error")
+    axis.grid(which="both", alpha=0.3)
+    axis.legend(loc="best", fontsize="small")
+    if title:
+        axis.set_title(title, fontsize="medium")
+    save_figure(figure, path)
+
+
+def plot_paths(
+    panels: Mapping[str, Mapping[str, ArrayLike]],
+    path: str | os.PathLike,
+    *,
+    targets: Mapping[str, ArrayLike] | None = None,
+    title: str | None = None,
+) -> None:
+    """End-effector paths in the (x, z) plane, one panel per scenario.
+
+    The first path of each panel is drawn black and solid (the reference, e.g. the true
+    projection), the second red and dashed, any further ones dotted.
+
+    Parameters
+    ----------
+    panels : mapping of str to mapping of str to array-like of shape (n_points, 2)
+        Per panel title, the paths by label.
+    path : str or path-like
+        Output file.
+    targets : mapping of str to array-like of shape (2,), optional
+        A target marked with a cross in the panel of that title.
+    title : str, optional
+    """
+    if not panels:
+        raise ValueError("panels must hold at least one panel; got none.")
+    styles = [
+        {"color": "black", "linestyle": "-", "linewidth": 2.0},
+        {"color": "red", "linestyle": "--", "linewidth": 1.5},
+    ]
+    figure = Figure(figsize=(4.0 * len(panels) + 0.4, 4.0), layout="constrained")
+    axes = figure.subplots(1, len(panels), squeeze=False)[0]
+    for axis, (panel, curves) in zip(axes, panels.items(), strict=True):
+        for k, (label, points) in enumerate(curves.items()):
+            points = np.asarray(points, dtype=np.float64)
+            if points.ndim != 2 or points.shape[1] != 2:
+                raise ValueError(
+                    f"panels[{panel!r}][{label!r}] must have shape (n_points, 2); "
+                    f"got {points.shape}."
+                )
+            style = styles[k] if k < len(styles) else {"linestyle": ":", "linewidth": 1.3}
+            axis.plot(points[:, 0], points[:, 1], label=label, **style)
+            if k == 0:
+                axis.plot(*points[0], marker="o", color="black", linestyle="none")
+        if targets is not None and panel in targets:
+            axis.plot(
+                *np.asarray(targets[panel], dtype=np.float64),
+                marker="x",
+                color="blue",
+                markersize=9,
+                linestyle="none",
+                label="target",
+            )
+        axis.set_title(panel, fontsize="medium")
+        axis.set_xlabel("x [m]")
+        axis.set_aspect("equal", adjustable="datalim")
+        axis.grid(alpha=0.3)
+    axes[0].set_ylabel("z [m]")
     axes[0].legend(loc="best", fontsize="small")
     if title:
         figure.suptitle(title)

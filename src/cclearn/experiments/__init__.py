@@ -1,0 +1,40 @@
+"""Runners that reproduce the experiments of Lin & Howard (2016), §4.
+
+Each module has a ``run(out_dir, *, trials, seed, jobs, progress, …)`` that writes
+``<name>.json`` (raw numbers), ``<name>.md`` (a Markdown table, the paper's values beside
+ours where the paper gives numbers) and ``<name>.png`` to ``out_dir`` and returns the JSON
+content. Trial k is seeded from ``numpy.random.SeedSequence(seed).spawn(trials)[k]``.
+
+========================  ===============================================  ==================
+name                      paper                                            module
+========================  ===============================================  ==================
+``toy``                   Table 1, toy system, three policies              :mod:`.toy`
+``arm``                   Table 2, three-link arm, learn α and learn Λ     :mod:`.arm`
+``rank``                  Fig. 4, rank found by each objective             :mod:`.rank`
+``sweep-size``            Fig. 6 left, errors against training-set size    :mod:`.sweep_size`
+``sweep-noise``           Fig. 6 right, errors against training noise      :mod:`.sweep_noise`
+``trajectories``          Fig. 7, arm paths under learnt and true Ñ        :mod:`.trajectories`
+========================  ===============================================  ==================
+
+These sit on top of the library (and need joblib, tqdm and matplotlib); ``import cclearn``
+does not import them.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+from . import arm, rank, sweep_noise, sweep_size, toy, trajectories
+
+__all__ = ["EXPERIMENTS", "arm", "rank", "sweep_noise", "sweep_size", "toy", "trajectories"]
+
+#: Runner of each experiment by its command-line name, in the order ``all`` runs them.
+EXPERIMENTS: dict[str, Callable[..., dict[str, Any]]] = {
+    toy.NAME: toy.run,
+    arm.NAME: arm.run,
+    rank.NAME: rank.run,
+    sweep_size.NAME: sweep_size.run,
+    sweep_noise.NAME: sweep_noise.run,
+    trajectories.NAME: trajectories.run,
+}

@@ -1,0 +1,143 @@
+"""Shared machinery of the experiment runners: seeds, parallel trials, summaries, output.
+
+Every runner seeds trial ``k`` from ``numpy.random.SeedSequence(seed).spawn(n_trials)[k]``,
+so a trial's result depends only on ``seed`` and ``k``, not on ``n_jobs`` or on the order
+in which the workers finish.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import sys
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .._atomic import atomic_output
+
+__all__ = [
+    "PAPER_SCALE",
+    "format_value",
+    "markdown_table",
+    "paper_entry",
+    "prepare_output",
+    "run_trials",
+    "split_seed",
+    "summarise",
+    "trial_seeds",
+    "write_json",
+    "write_text",
+]
+
+#: The paper's tables give errors in units of 10⁻².
+PAPER_SCALE = 1e-2
+
+
+def trial_seeds(seed: int, n_trials: int) -> list[int]:
+    """One independent 32-bit seed per trial, from ``SeedSequence(seed).spawn(n_trials)``."""
+    if n_trials < 1:
+        raise ValueError(f"the number of trials must be at least 1; got {n_trials}.")
+    children = np.random.SeedSequence(seed).spawn(n_trials)
+    return [int(child.generate_state(1)[0]) for child in children]
+
+
+def split_seed(seed: int, n: int) -> list[int]:
+    """``n`` independent 32-bit seeds drawn from one trial seed (e.g. train, test, model)."""
+    return [int(value) for value in np.random.SeedSequence(seed).generate_state(n)]
+
+
+def run_trials(
+    function: Callable[..., Any],
+    seeds: Sequence[int],
+    *,
+    n_jobs: int = 2,
+    desc: str = "trials",
+    progress: bool = True,
+    **kwargs: Any,
+) -> list[Any]:
+    """``[function(seed, **kwargs) for seed in seeds]`` in ``n_jobs`` processes.
+
+    ``function`` must be importable (module level) so that the worker processes can
+    unpickle it. A tqdm bar on stderr counts finished trials; results come back in the
+    order of ``seeds``.
+    """
+    from joblib import Parallel, delayed
+    from tqdm import tqdm
+
+    if n_jobs < 1:
+        raise ValueError(f"the number of jobs must be at least 1; got {n_jobs}.")
+    tasks = (delayed(function)(seed, **kwargs) for seed in seeds)
+    results = Parallel(n_jobs=n_jobs, return_as="generator")(tasks)
+    with tqdm(
+        total=len(seeds), desc=desc, unit="trial", file=sys.stderr, disable=not progress
+    ) as bar:
+        collected = []
+        for result in results:
+            collected.append(result)
+            bar.update(1)
+    return collected
+
+
+def summarise(values: Iterable[float]) -> dict[str, float | None]:
+    """Mean and sample standard deviation (``ddof=1``; 0 for one value), NaN-free for JSON."""
+    array = np.asarray(list(values), dtype=np.float64)
+    mean = float(np.mean(array)) if array.size else math.nan
+    sd = float(np.std(array, ddof=1)) if array.size > 1 else 0.0
+    return {"mean": _finite(mean), "sd": _finite(sd)}
+
+
+def _finite(value: float) -> float | None:
+    return value if math.isfinite(value) else None
+
+
+def paper_entry(mean: float, sd: float | None) -> dict[str, float | None]:
+    """A paper value given ×10⁻² in its tables, as a raw ``{"mean", "sd"}``."""
+    return {"mean": mean * PAPER_SCALE, "sd": None if sd is None else sd * PAPER_SCALE}
+
+
+def format_value(entry: Mapping[str, float | None] | None, *, approximate: bool = False) -> str:
+    """``mean ± sd`` in raw units, e.g. ``0.0008 ± 0.0002``; ``~1e-09`` for an order only."""
+    if entry is None or entry.get("mean") is None:
+        return "n/a"
+    mean = entry["mean"]
+    if approximate or entry.get("sd") is None:
+        return f"~{mean:.0e}"
+    return f"{_number(mean)} ± {_number(entry['sd'])}"
+
+
+def _number(value: float) -> str:
+    if value == 0:
+        return "0"
+    if 1e-4 <= abs(value) < 1e4:
+        return f"{value:.4g}"
+    return f"{value:.2e}"
+
+
+def markdown_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
+    """A GitHub-flavoured Markdown table."""
+    lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
+    lines += ["| " + " | ".join(str(cell) for cell in row) + " |" for row in rows]
+    return "\n".join(lines) + "\n"
+
+
+def prepare_output(out_dir: str | os.PathLike) -> Path:
+    """Create the output folder (and parents) if missing."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    return out_dir
+
+
+def write_json(path: str | os.PathLike, content: Mapping[str, Any]) -> None:
+    """Write ``content`` as indented JSON, atomically."""
+    with atomic_output(path, "w") as stream:
+        stream.write(json.dumps(content, indent=2, allow_nan=False) + "\n")
+
+
+def write_text(path: str | os.PathLike, text: str) -> None:
+    """Write ``text`` atomically."""
+    with atomic_output(path, "w") as stream:
+        stream.write(text)
