@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from cclearn import NullSpaceComponent
+from cclearn import NullSpaceComponent, ProjectionLearner
 from cclearn.basis import RadialBasis
 from cclearn.metrics import nnce
 from cclearn.null_space import null_space_residuals
@@ -99,3 +99,21 @@ def test_tiny_bases_work(n_basis):
     data = make_toy(30, "limit_cycle", random_state=0)
     model = NullSpaceComponent(n_basis, random_state=0).fit(data.X, data.U)
     assert model.predict(data.X).shape == (30, 2)
+
+
+def test_ridge_keeps_weights_of_unvisited_basis_functions_bounded():
+    """Regression: without the ridge, one arm trial (xθ constraint, trial 23 of
+    ``cclearn reproduce arm --seed 0``) reached test NNCE 78.6, its weights running away
+    on basis functions that see almost no data."""
+    from cclearn._validation import make_rng
+    from cclearn.experiments._common import split_seed, trial_seeds
+    from cclearn.systems import make_arm
+
+    train_seed, test_seed, model_seed = split_seed(trial_seeds(0, 50)[23], 3)
+    train = make_arm("xtheta", 50, random_state=train_seed)
+    test = make_arm("xtheta", 50, random_state=test_seed)
+    step1, _ = ProjectionLearner(n_basis=100, random_state=model_seed)._steps(
+        make_rng(model_seed)
+    )
+    step1.fit(train.X, train.U)
+    assert nnce(test.U_ns, step1.predict(test.X), test.U) < 0.5

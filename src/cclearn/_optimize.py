@@ -94,6 +94,7 @@ def minimise(
     ftol: float = 1e-10,
     xtol: float = 1e-10,
     cost_floor: float = 0.0,
+    ridge: float | NDArray[np.float64] = 0.0,
 ) -> tuple[NDArray[np.float64], float]:
     """Minimise ``Σ residuals²`` over a weight matrix by Levenberg–Marquardt.
 
@@ -112,6 +113,9 @@ def minimise(
     cost_floor : float, default=0
         Stop as soon as the cost is at or below this value (a zero-residual problem
         otherwise creeps towards 0 in ever smaller relative steps).
+    ridge : float or ndarray of shape (P, M), default=0
+        Adds ``Σ ridge * W²`` to the cost, so that weights of basis functions that see
+        almost no data stay small instead of growing without bound.
 
     Returns
     -------
@@ -121,13 +125,20 @@ def minimise(
     """
     shape = start.shape
     weights = start.astype(np.float64, copy=True)
+    ridge = np.broadcast_to(np.asarray(ridge, dtype=np.float64), shape)
+
+    def penalty(w: NDArray[np.float64]) -> float:
+        return float(np.sum(ridge * w**2))
+
     current = evaluate(weights)
-    cost = float(np.sum(current.residuals**2))
+    cost = float(np.sum(current.residuals**2)) + penalty(weights)
     damping, growth = None, 2.0
     for _ in range(max_iter):
         if cost <= cost_floor:
             break
         hessian, gradient = gauss_newton_system(current, features)
+        hessian[np.diag_indices_from(hessian)] += ridge.ravel()
+        gradient = gradient + (ridge * weights).ravel()
         diagonal = np.diag(hessian).copy()
         diagonal = np.maximum(diagonal, 1e-12 * max(diagonal.max(), 1e-300))
         if damping is None:
@@ -145,7 +156,7 @@ def minimise(
                 continue
             trial_weights = weights + step.reshape(shape)
             trial = evaluate(trial_weights)
-            trial_cost = float(np.sum(trial.residuals**2))
+            trial_cost = float(np.sum(trial.residuals**2)) + penalty(trial_weights)
             # reduction predicted by the damped quadratic model of Σ r²
             predicted = -(2.0 * gradient @ step + step @ (hessian @ step))
             actual = cost - trial_cost
