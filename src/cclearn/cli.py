@@ -137,6 +137,7 @@ def run_demo(
     from tqdm import tqdm
 
     from . import plotting
+    from .experiments.arm import fit_arm
     from .systems import ThreeLinkArm, make_arm
 
     out_dir = Path(out_dir)
@@ -155,17 +156,10 @@ def run_demo(
             constraint, n_trajectories, random_state=np.random.default_rng(test_seed), arm=arm
         )
 
-        tic = time.perf_counter()
-        alpha = cclearn.ProjectionLearner(
-            n_basis=n_basis, kind="state_dependent", random_state=seed
-        ).fit(train.X, train.U)
-        alpha_seconds = time.perf_counter() - tic
-        tic = time.perf_counter()
-        U_ts, U_ns = alpha.decompose(train.X, train.U)
-        selection = cclearn.ConstraintModel(
-            kind="selection", jacobian=arm.jacobian, random_state=alpha.constraint_.random_state
-        ).fit(train.X, U_ns, U_ts)
-        lambda_seconds = time.perf_counter() - tic
+        seconds: dict[str, float] = {}
+        alpha, selection = fit_arm(
+            train.X, train.U, n_basis=n_basis, random_state=seed, timings=seconds
+        )
 
         U_ns_pred = alpha.predict_null_space(test.X)
         nnce = cclearn.metrics.nnce(test.U_ns, U_ns_pred, test.U)
@@ -174,7 +168,6 @@ def run_demo(
             "lambda": selection.predict_projection(test.X),
         }
         found = {"alpha": alpha.n_constraints_, "lambda": selection.n_constraints_}
-        seconds = {"alpha": alpha_seconds, "lambda": lambda_seconds}
         for method, projection in projections.items():
             results.append(
                 {

@@ -60,17 +60,31 @@ PAPER: dict[str, dict[str, Any]] = {
 
 
 def fit_arm(
-    X: np.ndarray, U: np.ndarray, *, n_basis: int = 100, random_state: int = 0
+    X: np.ndarray,
+    U: np.ndarray,
+    *,
+    n_basis: int = 100,
+    random_state: int = 0,
+    timings: dict[str, float] | None = None,
 ) -> tuple[ProjectionLearner, ConstraintModel]:
-    """Fit "learn α" and, on its (ũ_ts, ũ_ns), "learn Λ"; return both models."""
+    """Fit "learn α" and, on its (ũ_ts, ũ_ns), "learn Λ"; return both models.
+
+    ``timings``, if given, receives the seconds of each fit under ``"alpha"`` and
+    ``"lambda"`` (the latter is step 2 only).
+    """
     arm = ThreeLinkArm()
+    started = time.perf_counter()
     alpha = ProjectionLearner(
         kind="state_dependent", n_basis=n_basis, random_state=random_state
     ).fit(X, U)
+    middle = time.perf_counter()
     U_ts, U_ns = alpha.decompose(X, U)
     selection = ConstraintModel(
         kind="selection", jacobian=arm.jacobian, random_state=alpha.constraint_.random_state
     ).fit(X, U_ns, U_ts)
+    if timings is not None:
+        timings["alpha"] = middle - started
+        timings["lambda"] = time.perf_counter() - middle
     return alpha, selection
 
 
