@@ -137,6 +137,7 @@ def run_demo(
     from tqdm import tqdm
 
     from . import plotting
+    from .experiments._common import projection_errors
     from .experiments.arm import fit_arm
     from .systems import ThreeLinkArm, make_arm
 
@@ -177,12 +178,10 @@ def run_demo(
                     "n_constraints": int(found[method]),
                     "true_n_constraints": int(test.A.shape[1]),
                     "nnce": _finite_or_none(nnce),
-                    "nppe": _finite_or_none(
-                        cclearn.metrics.nppe(test.N, projection, test.Pi, test.U)
-                    ),
-                    "npoe": _finite_or_none(
-                        cclearn.metrics.npoe(projection, test.U_ns, test.U_ts, test.U)
-                    ),
+                    **{
+                        name: _finite_or_none(value)
+                        for name, value in projection_errors(projection, test).items()
+                    },
                     "fit_seconds": seconds[method],
                 }
             )

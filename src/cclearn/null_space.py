@@ -117,8 +117,9 @@ class NullSpaceComponent(ActionEstimator):
         Adds ``ridge * n_samples * ‖W_rbf‖²`` (the radial basis weights) to eq.
         ``learn-uns``. Without it, weights of basis
         functions that see almost no data can grow without bound and ruin predictions
-        away from the data (measured on the arm: test NNCE 78.6, 12.6 and 8.7 in three of
-        150 trials; 0.14, 0.024 and 0.14 with ridge=1e-10, other trials unchanged).
+        away from the data (measured on five of the six trials, of 150 in
+        ``cclearn reproduce arm``, whose test NNCE exceeded 1: 78.6, 12.6, 8.7, 3.5, 2.7
+        without it; 0.14, 0.024, 0.14, 0.016, 0.025 with ridge=1e-10).
     random_state : int, RandomState instance or None, default=None
         Seeds k-means and the random starts.
 
@@ -283,10 +284,8 @@ class NullSpaceComponent(ActionEstimator):
             cost_floor=floor,
             ridge=ridge * len(U),
         )
-        unrefined = (
-            best,
-            float(np.sum(evaluate(best).residuals ** 2)) + float(np.sum(ridge * len(U) * best**2)),
-        )
+        # the screened winner scored on all samples, penalty included (no iterations)
+        unrefined = minimise(evaluate, features, best, max_iter=0, ridge=ridge * len(U))
         return self._choose([refined, unrefined], features, U)
 
     def _choose(self, candidates, features, U):

@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from .. import metrics
 from .._atomic import atomic_output
 
 __all__ = [
@@ -24,6 +25,7 @@ __all__ = [
     "format_value",
     "markdown_table",
     "paper_entry",
+    "projection_errors",
     "prepare_output",
     "run_trials",
     "split_seed",
@@ -35,6 +37,22 @@ __all__ = [
 
 #: The paper's tables give errors in units of 10⁻².
 PAPER_SCALE = 1e-2
+
+
+def projection_errors(projection: np.ndarray, data: Any) -> dict[str, float]:
+    """NPPE and NPOE of a learnt projection on simulated data with ground truth.
+
+    Parameters
+    ----------
+    projection : ndarray of shape (n_samples, n_action, n_action)
+        Ñ at ``data.X``.
+    data : cclearn.systems.ConstrainedDataset
+        Test data; its total action variance normalises both errors.
+    """
+    return {
+        "nppe": metrics.nppe(data.N, projection, data.Pi, data.U),
+        "npoe": metrics.npoe(projection, data.U_ns, data.U_ts, data.U),
+    }
 
 
 def trial_seeds(seed: int, n_trials: int) -> list[int]:

@@ -25,6 +25,7 @@ from ._common import (
     markdown_table,
     paper_entry,
     prepare_output,
+    projection_errors,
     run_trials,
     split_seed,
     summarise,
@@ -117,8 +118,7 @@ def arm_trial(
     for method, model in (("alpha", alpha), ("lambda", selection)):
         projection = model.predict_projection(test.X)
         result[method] = {
-            "nppe": metrics.nppe(test.N, projection, test.Pi, test.U),
-            "npoe": metrics.npoe(projection, test.U_ns, test.U_ts, test.U),
+            **projection_errors(projection, test),
             "n_constraints": int(model.n_constraints_),
         }
     return result

@@ -22,6 +22,7 @@ from ._common import (
     markdown_table,
     paper_entry,
     prepare_output,
+    projection_errors,
     run_trials,
     split_seed,
     summarise,
@@ -93,8 +94,7 @@ def toy_trial(
     projection = model.predict_projection(test.X)
     return {
         "nnce": metrics.nnce(test.U_ns, model.predict_null_space(test.X), test.U),
-        "nppe": metrics.nppe(test.N, projection, test.Pi, test.U),
-        "npoe": metrics.npoe(projection, test.U_ns, test.U_ts, test.U),
+        **projection_errors(projection, test),
         "n_constraints": int(model.n_constraints_),
     }
 
