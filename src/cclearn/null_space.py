@@ -117,9 +117,9 @@ class NullSpaceComponent(ActionEstimator):
         Adds ``ridge * n_samples * ‖W_rbf‖²`` (the radial basis weights) to eq.
         ``learn-uns``. Without it, weights of basis
         functions that see almost no data can grow without bound and ruin predictions
-        away from the data (measured on five of the six trials, of 150 in
-        ``cclearn reproduce arm``, whose test NNCE exceeded 1: 78.6, 12.6, 8.7, 3.5, 2.7
-        without it; 0.14, 0.024, 0.14, 0.016, 0.025 with ridge=1e-10).
+        away from the data. In ``cclearn reproduce arm --trials 50`` six of 150 trials had
+        test NNCE above 1 without it (78.6, 12.6, 8.7, 3.5, 2.7, 2.1); with ridge=1e-10 the
+        same trials give 0.14, 0.024, 0.14, 0.016, 0.026, 0.019 and none exceeds 0.44.
     random_state : int, RandomState instance or None, default=None
         Seeds k-means and the random starts.
 
