@@ -13,6 +13,7 @@ A ``kind="selection"`` model cannot store its Jacobian function: pass it again, 
 from __future__ import annotations
 
 import hashlib
+import importlib
 import io
 import json
 import os
@@ -32,9 +33,31 @@ FORMAT_NAME = "cclearn-model"
 FORMAT_VERSION = 1
 _META_KEY = "__metadata__"
 
+#: Estimators that save themselves through the hooks of :class:`PersistenceMixin`, by
+#: class name → the module defining them (imported only when a file names the class).
+_HOOKED_CLASSES: dict[str, str] = {
+    "ClosedFormConstraint": "cclearn.closed_form",
+    "PolicyLearner": "cclearn.policy",
+}
+
 
 class PersistenceMixin:
-    """Adds :meth:`save` to an estimator."""
+    """Adds :meth:`save` to an estimator.
+
+    Estimators other than the three core ones describe their own fitted state with two
+    hooks, found by :func:`save` and :func:`load`:
+
+    ``_persist_state(self, prefix, arrays) -> dict``
+        Put each fitted array into ``arrays`` under a key starting with ``prefix`` and
+        return the JSON-able rest (at least ``{"scalars": {...}}``, set back with
+        ``setattr``). A fitted sub-estimator is saved with :func:`persist_state`.
+    ``_restore_state(self, meta, prefix, arrays, jacobian) -> None``
+        Set the arrays back on a freshly constructed estimator (the scalars are already
+        set); sub-estimators come back with :func:`restore_state`.
+
+    A class using the hooks is listed in ``_HOOKED_CLASSES`` by module, so that loading
+    imports nothing a file names.
+    """
 
     def save(self, path: str | os.PathLike) -> None:
         """Write the fitted model to ``path`` atomically (see :func:`cclearn.save`)."""
@@ -87,7 +110,11 @@ def _state(estimator, prefix: str, arrays: dict) -> dict:
     from .projection import ProjectionLearner
 
     meta: dict[str, Any] = {"class": type(estimator).__name__, "params": _params(estimator)}
-    if isinstance(estimator, NullSpaceComponent):
+    if hasattr(estimator, "_persist_state"):
+        if _HOOKED_CLASSES.get(meta["class"]) != type(estimator).__module__:
+            raise TypeError(f"cannot save a {type(estimator).__name__}")
+        meta.update(estimator._persist_state(prefix, arrays))
+    elif isinstance(estimator, NullSpaceComponent):
         arrays[prefix + "weights"] = estimator.weights_
         meta["basis"] = _basis_state(estimator.basis_, prefix + "basis/", arrays)
         meta["scalars"] = {
@@ -133,7 +160,10 @@ def _from_state(meta: dict, prefix: str, arrays: dict, jacobian):
         "ConstraintModel": ConstraintModel,
         "ProjectionLearner": ProjectionLearner,
     }
-    cls = classes.get(meta.get("class"))
+    name = meta.get("class")
+    if isinstance(name, str) and name in _HOOKED_CLASSES:
+        classes[name] = getattr(importlib.import_module(_HOOKED_CLASSES[name]), name)
+    cls = classes.get(name)
     if cls is None:
         raise ValueError(f"model file names an unknown estimator class {meta.get('class')!r}.")
     params = dict(meta["params"])
@@ -142,7 +172,9 @@ def _from_state(meta: dict, prefix: str, arrays: dict, jacobian):
     estimator = cls(**params)
     for key, value in meta["scalars"].items():
         setattr(estimator, key, value)
-    if cls is NullSpaceComponent:
+    if name in _HOOKED_CLASSES:
+        estimator._restore_state(meta, prefix, arrays, jacobian)
+    elif cls is NullSpaceComponent:
         estimator.weights_ = arrays[prefix + "weights"]
         estimator.basis_ = _basis_from_state(meta["basis"], prefix + "basis/", arrays)
     elif cls is ConstraintModel:
@@ -167,6 +199,8 @@ def _from_state(meta: dict, prefix: str, arrays: dict, jacobian):
 def _needs_jacobian(meta: dict) -> bool:
     if meta.get("class") == "ProjectionLearner":
         return _needs_jacobian(meta["constraint"])
+    if "constraint" in meta and isinstance(meta["constraint"], dict):
+        return _needs_jacobian(meta["constraint"])
     return meta.get("params", {}).get("kind") == "selection"
 
 
@@ -176,6 +210,16 @@ def _digest(arrays: dict[str, NDArray]) -> dict[str, str]:
         + f":{value.dtype.str}:{list(value.shape)}"
         for key, value in arrays.items()
     }
+
+
+def persist_state(estimator, prefix: str, arrays: dict) -> dict:
+    """State of a fitted sub-estimator (for the ``_persist_state`` hooks)."""
+    return _state(estimator, prefix, arrays)
+
+
+def restore_state(meta: dict, prefix: str, arrays: dict, jacobian=None):
+    """Rebuild a sub-estimator saved with :func:`persist_state`."""
+    return _from_state(meta, prefix, arrays, jacobian)
 
 
 # ------------------------------------------------------------------ public
