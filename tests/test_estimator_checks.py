@@ -15,7 +15,7 @@ from sklearn.base import clone
 from sklearn.exceptions import NotFittedError
 from sklearn.utils.estimator_checks import parametrize_with_checks
 
-from cclearn import ConstraintModel, NullSpaceComponent, ProjectionLearner
+from cclearn import ConstraintModel, NullSpaceComponent, PolicyLearner, ProjectionLearner
 from cclearn.systems import make_toy
 
 SINGLE_COLUMN_TARGET = (
@@ -63,6 +63,30 @@ ESTIMATORS = [
     ),
 )
 def test_sklearn_checks(estimator, check):
+    check(estimator)
+
+
+# PolicyLearner learns from one-column targets too, so scikit-learn's checks fit it; the
+# ones below fail only on wording: they look for scikit-learn's own error messages (ours
+# name the argument and what came, and are tested in tests/test_policy.py) or for a
+# target called y (ours is U_ns, the null-space components).
+OWN_WORDING = "cclearn's validation raises ValueError with its own message"
+POLICY_EXPECTED = {
+    "check_fit_score_takes_y": "the target is named U_ns, not y",
+    "check_n_features_in_after_fitting": OWN_WORDING,
+    "check_complex_data": OWN_WORDING,
+    "check_dtype_object": OWN_WORDING,
+    "check_estimators_empty_data_messages": OWN_WORDING,
+    "check_fit2d_predict1d": OWN_WORDING,
+    "check_requires_y_none": OWN_WORDING,
+}
+
+
+@parametrize_with_checks(
+    [PolicyLearner(n_basis=3, random_state=0)],
+    expected_failed_checks=lambda estimator: POLICY_EXPECTED,
+)
+def test_sklearn_checks_policy(estimator, check):
     check(estimator)
 
 

@@ -112,8 +112,6 @@ def test_ridge_keeps_weights_of_unvisited_basis_functions_bounded():
     train_seed, test_seed, model_seed = split_seed(trial_seeds(0, 50)[23], 3)
     train = make_arm("xtheta", 50, random_state=train_seed)
     test = make_arm("xtheta", 50, random_state=test_seed)
-    step1, _ = ProjectionLearner(n_basis=100, random_state=model_seed)._steps(
-        make_rng(model_seed)
-    )
+    step1, _ = ProjectionLearner(n_basis=100, random_state=model_seed)._steps(make_rng(model_seed))
     step1.fit(train.X, train.U)
     assert nnce(test.U_ns, step1.predict(test.X), test.U) < 0.5

@@ -10,23 +10,31 @@ Formulation" (2016).
 >>> model.fit(X, U).predict_projection(X)                          # doctest: +SKIP
 """
 
-from . import metrics
+from . import metrics, recordings
+from .closed_form import CLOSED_FORM_KINDS, ClosedFormConstraint
 from .constraints import KINDS, ConstraintModel
 from .null_space import NullSpaceComponent
 from .objectives import OBJECTIVES
 from .persistence import load, save
+from .policy import PolicyLearner
 from .projection import ProjectionLearner
+from .simulate import simulate
 
 __version__ = "0.1.0"
 
 __all__ = [
+    "CLOSED_FORM_KINDS",
+    "ClosedFormConstraint",
     "ConstraintModel",
     "KINDS",
     "NullSpaceComponent",
     "OBJECTIVES",
+    "PolicyLearner",
     "ProjectionLearner",
     "load",
     "metrics",
+    "recordings",
     "save",
+    "simulate",
     "__version__",
 ]

@@ -3,7 +3,9 @@
 Used by the command line; every problem with a file is raised as a :class:`ValueError`
 whose message names the file and, for CSV, the line at fault.
 
-* CSV: a header row of column names, then one sample per row, comma-separated.
+* CSV: a header row of column names, then one sample per row, comma-separated, read in
+  one streaming pass. A repeated header name means its first occurrence; ``name.k``
+  addresses the occurrence after the first k and ``#k`` the k-th column (from 1).
 * NPZ: arrays named by the requested columns. One name selects a 2-D array (or a 1-D
   array as one column); several names select 1-D arrays of equal length, stacked as
   columns.
@@ -22,7 +24,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ._atomic import atomic_output
 
-__all__ = ["parse_columns", "read_columns", "write_columns"]
+__all__ = ["parse_columns", "read_columns", "read_csv_table", "resolve_columns", "write_columns"]
 
 
 def parse_columns(text: str, option: str) -> list[str]:
@@ -91,7 +93,94 @@ def read_columns(
     return matrices
 
 
-def _read_csv(path: Path, columns: Sequence[str]) -> NDArray[np.float64]:
+def resolve_columns(header: Sequence[str], names: Sequence[str], path: Path) -> list[int]:
+    """Positions in ``header`` of the requested column names.
+
+    A name means its first occurrence in the header. A header may repeat names (a sensor
+    log with position ``x,y,z`` then quaternion ``x,y,z,w``); a later occurrence is
+    addressed as ``name.k``, the occurrence after the first k (``x.1`` is the second
+    ``x``), or by position as ``#k``, the k-th column counting from 1. A header name that
+    literally reads ``x.1`` or ``#5`` takes precedence over these forms.
+    """
+    first: dict[str, int] = {}
+    occurrences: dict[str, list[int]] = {}
+    for index, name in enumerate(header):
+        first.setdefault(name, index)
+        occurrences.setdefault(name, []).append(index)
+    indices, missing = [], []
+    for name in names:
+        if name in first:
+            indices.append(first[name])
+            continue
+        base, dot, suffix = name.rpartition(".")
+        if dot and base in occurrences and suffix.isdigit() and int(suffix) >= 1:
+            if int(suffix) < len(occurrences[base]):
+                indices.append(occurrences[base][int(suffix)])
+                continue
+            raise ValueError(
+                f"{str(path)!r}: column {name!r} asks for occurrence {int(suffix) + 1} of "
+                f"{base!r}, but the header has {len(occurrences[base])}."
+            )
+        if name.startswith("#") and name[1:].isdigit():
+            position = int(name[1:])
+            if 1 <= position <= len(header):
+                indices.append(position - 1)
+                continue
+            raise ValueError(
+                f"{str(path)!r}: column {name!r} is out of range; the header has "
+                f"{len(header)} column(s), numbered #1 to #{len(header)}."
+            )
+        missing.append(name)
+    if missing:
+        repeated = [name for name, where in occurrences.items() if len(where) > 1]
+        hint = (
+            f" (repeated names mean their first occurrence; address a later one as "
+            f"{repeated[0]}.1 or by position as #k)"
+            if repeated
+            else ""
+        )
+        raise ValueError(
+            f"{str(path)!r} has no column(s) {', '.join(map(repr, dict.fromkeys(missing)))}; "
+            f"its columns are {', '.join(header)}{hint}."
+        )
+    return indices
+
+
+def read_csv_table(
+    path: str | os.PathLike,
+    columns: Sequence[str],
+    *,
+    empty_as_nan: bool = False,
+    chunk_rows: int = 65536,
+) -> NDArray[np.float64]:
+    """Read named columns of a CSV file as a float64 matrix in one streaming pass.
+
+    Rows are parsed with the :mod:`csv` module and converted ``chunk_rows`` at a time, so
+    memory holds the result plus one chunk of text, never the whole file as Python
+    objects. Blank lines are skipped. Columns are named as described in
+    :func:`resolve_columns`.
+
+    Parameters
+    ----------
+    path : str or path-like
+    columns : sequence of str
+    empty_as_nan : bool, default=False
+        Read an empty cell as NaN (a missing reading) instead of refusing it.
+    chunk_rows : int, default=65536
+
+    Returns
+    -------
+    ndarray of shape (n_rows, len(columns))
+
+    Raises
+    ------
+    ValueError
+        Naming the file and, for a malformed row, its line number (counting the header
+        as line 1): a row with a different number of fields than the header, or a cell
+        that is not a number.
+    """
+    path = Path(path)
+    chunks: list[NDArray[np.float64]] = []
     try:
         with open(path, newline="", encoding="utf-8-sig") as stream:
             reader = csv.reader(stream)
@@ -99,37 +188,63 @@ def _read_csv(path: Path, columns: Sequence[str]) -> NDArray[np.float64]:
             if header is None:
                 raise ValueError(f"{str(path)!r} is empty; expected a header row of column names.")
             header = [name.strip() for name in header]
-            missing = [name for name in dict.fromkeys(columns) if name not in header]
-            if missing:
-                raise ValueError(
-                    f"{str(path)!r} has no column(s) {', '.join(map(repr, missing))}; "
-                    f"its columns are {', '.join(header)}."
-                )
-            indices = [header.index(name) for name in columns]
-            rows = []
+            indices = resolve_columns(header, columns, path)
+            width = len(header)
+            cells: list[list[str]] = []
+            lines: list[int] = []
             for fields in reader:
                 if not fields or all(not field.strip() for field in fields):
                     continue  # blank lines carry no sample
-                if len(fields) != len(header):
+                if len(fields) != width:
                     raise ValueError(
                         f"{str(path)!r}, line {reader.line_num}: {len(fields)} field(s), but the "
-                        f"header has {len(header)}."
+                        f"header has {width}."
                     )
-                row = []
-                for name, index in zip(columns, indices, strict=True):
-                    try:
-                        row.append(float(fields[index]))
-                    except ValueError:
-                        raise ValueError(
-                            f"{str(path)!r}, line {reader.line_num}, column {name!r}: "
-                            f"{fields[index]!r} is not a number."
-                        ) from None
-                rows.append(row)
+                cells.append([fields[i] for i in indices])
+                lines.append(reader.line_num)
+                if len(cells) >= chunk_rows:
+                    chunks.append(_convert(cells, lines, columns, path, empty_as_nan))
+                    cells, lines = [], []
+            if cells:
+                chunks.append(_convert(cells, lines, columns, path, empty_as_nan))
     except UnicodeDecodeError as exc:
         raise ValueError(f"{str(path)!r} is not a UTF-8 text (CSV) file: {exc}") from None
     except csv.Error as exc:
         raise ValueError(f"{str(path)!r} is not valid CSV: {exc}") from None
-    return np.array(rows, dtype=np.float64).reshape(len(rows), len(columns))
+    if not chunks:
+        return np.zeros((0, len(columns)))
+    return chunks[0] if len(chunks) == 1 else np.concatenate(chunks)
+
+
+def _convert(
+    cells: list[list[str]],
+    lines: list[int],
+    columns: Sequence[str],
+    path: Path,
+    empty_as_nan: bool,
+) -> NDArray[np.float64]:
+    """Convert one chunk of cells; on failure, find the first bad cell for the message."""
+    try:
+        return np.array(cells, dtype=np.float64).reshape(len(cells), len(columns))
+    except ValueError:
+        pass
+    out = np.empty((len(cells), len(columns)))
+    for r, (row, line) in enumerate(zip(cells, lines, strict=True)):
+        for c, (name, cell) in enumerate(zip(columns, row, strict=True)):
+            if empty_as_nan and not cell.strip():
+                out[r, c] = np.nan
+                continue
+            try:
+                out[r, c] = float(cell)
+            except ValueError:
+                raise ValueError(
+                    f"{str(path)!r}, line {line}, column {name!r}: {cell!r} is not a number."
+                ) from None
+    return out
+
+
+def _read_csv(path: Path, columns: Sequence[str]) -> NDArray[np.float64]:
+    return read_csv_table(path, columns)
 
 
 def _read_npz(path: Path, columns: Sequence[str]) -> NDArray[np.float64]:

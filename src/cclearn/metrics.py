@@ -6,6 +6,13 @@ actions U (the trace of their covariance), so that 1 means "as large as the data
 * NPPE, eq. ``NPPE``:  (1 / N σ²_u) Σ_n ‖N_n π_n − Ñ_n π_n‖²
 * NPOE, eq. ``NPOE``:  (1 / N σ²_u) Σ_n ‖u_ns,n − Ñ_n u_ns,n‖² + ‖Ñ_n u_ts,n‖²
 * NNCE, eq. ``NNCE``:  (1 / N σ²_u) Σ_n ‖u_ns,n − ũ_ns,n‖²
+
+Errors of a learnt null-space policy π̃ (Howard et al. 2009) are normalised the same way
+but by σ²_π, the total variance of the true policy samples π_n, since they compare policies
+rather than actions:
+
+* NUPE:  (1 / N σ²_π) Σ_n ‖π_n − π̃_n‖²            (the unconstrained policy)
+* NCPE:  (1 / N σ²_π) Σ_n ‖N_n π_n − N_n π̃_n‖²    (the policy under the true constraint)
 """
 
 from __future__ import annotations
@@ -15,7 +22,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ._validation import check_matrix, check_same_rows, check_stack
 
-__all__ = ["total_variance", "nppe", "npoe", "nnce", "subspace_distance"]
+__all__ = ["total_variance", "nppe", "npoe", "nnce", "nupe", "ncpe", "subspace_distance"]
 
 
 def total_variance(U: ArrayLike) -> float:
@@ -106,6 +113,53 @@ def nnce(U_ns: ArrayLike, U_ns_pred: ArrayLike, U: ArrayLike) -> float:
     n = check_same_rows(U_ns=U_ns, U_ns_pred=U_ns_pred)
     error = np.sum((U_ns - U_ns_pred) ** 2)
     return float(error / (n * total_variance(_columns(U, U_ns.shape[1]))))
+
+
+def nupe(Pi_true: ArrayLike, Pi_pred: ArrayLike) -> float:
+    """Normalised unconstrained policy error (1 / N σ²_π) Σ_n ‖π_n − π̃_n‖².
+
+    σ²_π is :func:`total_variance` of ``Pi_true``. Only the part of π inside the observed
+    null spaces can be learnt (see :mod:`cclearn.policy`), so NUPE can stay large under
+    one constant constraint while :func:`ncpe` is small.
+
+    Parameters
+    ----------
+    Pi_true, Pi_pred : array-like of shape (n_samples, n_action)
+        True policy samples π(x_n) and predictions π̃(x_n); at least two samples.
+
+    Returns
+    -------
+    float
+    """
+    Pi_true = check_matrix(Pi_true, "Pi_true", min_rows=2)
+    Pi_pred = check_matrix(Pi_pred, "Pi_pred", n_columns=Pi_true.shape[1])
+    n = check_same_rows(Pi_true=Pi_true, Pi_pred=Pi_pred)
+    return float(np.sum((Pi_true - Pi_pred) ** 2) / (n * total_variance(Pi_true)))
+
+
+def ncpe(N_true: ArrayLike, Pi_true: ArrayLike, Pi_pred: ArrayLike) -> float:
+    """Normalised constrained policy error (1 / N σ²_π) Σ_n ‖N_n π_n − N_n π̃_n‖².
+
+    σ²_π is :func:`total_variance` of ``Pi_true``. Pass the projections of the constraint
+    of interest: the training constraint measures the fit, a new one the transfer.
+
+    Parameters
+    ----------
+    N_true : array-like of shape (n_samples, n_action, n_action)
+        True null-space projections N(x_n).
+    Pi_true, Pi_pred : array-like of shape (n_samples, n_action)
+        True policy samples and predictions; at least two samples.
+
+    Returns
+    -------
+    float
+    """
+    Pi_true = check_matrix(Pi_true, "Pi_true", min_rows=2)
+    Pi_pred = check_matrix(Pi_pred, "Pi_pred", n_columns=Pi_true.shape[1])
+    n = check_same_rows(Pi_true=Pi_true, Pi_pred=Pi_pred)
+    N_true = _projections(N_true, "N_true", n, Pi_true.shape[1])
+    difference = np.einsum("nij,nj->ni", N_true, Pi_true - Pi_pred)
+    return float(np.sum(difference**2) / (n * total_variance(Pi_true)))
 
 
 def subspace_distance(A_true: ArrayLike, A_pred: ArrayLike) -> NDArray[np.float64]:

@@ -19,10 +19,12 @@ from numpy.typing import ArrayLike
 from ._atomic import atomic_output
 
 __all__ = [
+    "plot_adaptation",
     "plot_errors",
     "plot_null_space",
     "plot_paths",
     "plot_rank_traces",
+    "plot_surface_recording",
     "plot_sweep",
     "save_figure",
 ]
@@ -308,4 +310,187 @@ def plot_paths(
     axes[0].legend(loc="best", fontsize="small")
     if title:
         figure.suptitle(title)
+    save_figure(figure, path)
+
+
+def plot_adaptation(
+    fields: Mapping[str, Mapping[str, ArrayLike]],
+    paths: Mapping[str, Mapping[str, Sequence[ArrayLike]]],
+    path: str | os.PathLike,
+    *,
+    title: str | None = None,
+) -> None:
+    """Learnt against true policy fields (top row) and trajectories (bottom row).
+
+    Parameters
+    ----------
+    fields : mapping of str to mapping
+        Per panel title: ``"grid"``, ``"true"`` and ``"learnt"``, each array-like of shape
+        (n_points, 2) (positions, true π and learnt π̃, drawn as black and red arrows), and
+        optionally ``"normals"``, array-like of shape (n_normals, 2): constraint normals
+        drawn as lines through the origin.
+    paths : mapping of str to mapping of str to sequence of array-like
+        Per panel title, per label, trajectories of shape (n_points, 2); the first label
+        is drawn black and solid (the reference), the others dashed in colour.
+    path : str or path-like
+        Output file.
+    title : str, optional
+    """
+    if not fields and not paths:
+        raise ValueError("fields and paths are both empty; there is nothing to draw.")
+    n_columns = max(len(fields), len(paths), 1)
+    n_rows = int(bool(fields)) + int(bool(paths))
+    figure = Figure(figsize=(3.6 * n_columns + 0.4, 3.6 * n_rows), layout="constrained")
+    axes = figure.subplots(n_rows, n_columns, squeeze=False)
+    row = 0
+    if fields:
+        for axis, (panel, field) in zip(axes[row], fields.items(), strict=False):
+            grid = np.asarray(field["grid"], dtype=np.float64)
+            for key in ("true", "learnt"):
+                if np.shape(field[key]) != grid.shape or grid.ndim != 2 or grid.shape[1] != 2:
+                    raise ValueError(
+                        f"fields[{panel!r}]: grid and {key} must have the same shape "
+                        f"(n_points, 2); got {grid.shape} and {np.shape(field[key])}."
+                    )
+            # one arrow scale for both fields, so that lengths compare: the longest is 0.2
+            # of the grid's extent
+            longest = max(
+                float(np.max(np.linalg.norm(np.asarray(field[key], dtype=np.float64), axis=1)))
+                for key in ("true", "learnt")
+            )
+            extent = float(np.ptp(grid)) if grid.size else 1.0
+            scale = (longest / (0.2 * extent)) if longest > 0 and extent > 0 else 1.0
+            for key, colour in (("true", "black"), ("learnt", "red")):
+                values = np.asarray(field[key], dtype=np.float64)
+                axis.quiver(
+                    grid[:, 0],
+                    grid[:, 1],
+                    values[:, 0],
+                    values[:, 1],
+                    color=colour,
+                    angles="xy",
+                    scale_units="xy",
+                    scale=scale,
+                    alpha=0.8,
+                    label="π" if key == "true" else "π̃",
+                )
+            reach = float(np.max(np.abs(grid))) if grid.size else 1.0
+            for k, normal in enumerate(np.asarray(field.get("normals", []), dtype=np.float64)):
+                axis.plot(
+                    [-reach * normal[0], reach * normal[0]],
+                    [-reach * normal[1], reach * normal[1]],
+                    color="tab:blue",
+                    linestyle=":",
+                    label="constraint normal" if k == 0 else None,
+                )
+            axis.set_title(panel, fontsize="medium")
+            axis.set_aspect("equal", adjustable="datalim")
+            axis.grid(alpha=0.3)
+        axes[row][0].legend(loc="best", fontsize="small")
+        for axis in axes[row][len(fields) :]:
+            axis.set_visible(False)
+        row += 1
+    if paths:
+        colours = ["red", "tab:green", "tab:orange", "tab:purple"]
+        for axis, (panel, curves) in zip(axes[row], paths.items(), strict=False):
+            for k, (label, trajectories) in enumerate(curves.items()):
+                for j, points in enumerate(trajectories):
+                    points = np.asarray(points, dtype=np.float64)
+                    if points.ndim != 2 or points.shape[1] != 2:
+                        raise ValueError(
+                            f"paths[{panel!r}][{label!r}] must hold arrays of shape "
+                            f"(n_points, 2); got {points.shape}."
+                        )
+                    style = (
+                        {"color": "black", "linestyle": "-", "linewidth": 2.0}
+                        if k == 0
+                        else {"color": colours[(k - 1) % len(colours)], "linestyle": "--"}
+                    )
+                    axis.plot(points[:, 0], points[:, 1], label=label if j == 0 else None, **style)
+                    if k == 0:
+                        axis.plot(*points[0], marker="o", color="black", linestyle="none")
+            axis.set_title(panel, fontsize="medium")
+            axis.set_aspect("equal", adjustable="datalim")
+            axis.grid(alpha=0.3)
+            axis.legend(loc="best", fontsize="small")
+        for axis in axes[row][len(paths) :]:
+            axis.set_visible(False)
+    if title:
+        figure.suptitle(title)
+    save_figure(figure, path)
+
+
+def plot_surface_recording(
+    positions: ArrayLike,
+    normal: ArrayLike,
+    centre: ArrayLike,
+    constraints: ArrayLike,
+    path: str | os.PathLike,
+    *,
+    title: str | None = None,
+) -> None:
+    """A recording under a surface constraint in 3-D: the cleaned positions, the plane
+    fitted to them and its normal, and the learnt constraint vector(s).
+
+    Parameters
+    ----------
+    positions : array-like of shape (n, 3)
+        Cleaned positions, drawn as a thin path.
+    normal, centre : array-like of shape (3,)
+        The fitted plane (e.g. from :func:`cclearn.recordings.plane_normal`).
+    constraints : array-like of shape (S, 3)
+        Learnt constraint vectors (rows of Ã), drawn as arrows from the centre; S may
+        be 0.
+    path : str or path-like
+        Output file.
+    title : str, optional
+    """
+    P = np.asarray(positions, dtype=np.float64)
+    normal = np.asarray(normal, dtype=np.float64).ravel()
+    centre = np.asarray(centre, dtype=np.float64).ravel()
+    rows = np.asarray(constraints, dtype=np.float64)
+    if P.ndim != 2 or P.shape[1] != 3 or P.shape[0] < 2:
+        raise ValueError(f"positions must have shape (n >= 2, 3); got {P.shape}.")
+    if normal.shape != (3,) or centre.shape != (3,):
+        raise ValueError(
+            f"normal and centre must have shape (3,); got {normal.shape} and {centre.shape}."
+        )
+    if rows.ndim == 1:
+        rows = rows.reshape(1, -1) if rows.size else rows.reshape(0, 3)
+    if rows.ndim != 2 or rows.shape[1] != 3:
+        raise ValueError(f"constraints must have shape (S, 3); got {rows.shape}.")
+    normal = normal / np.linalg.norm(normal)
+    # the plane: a patch over the extent of the points in the plane's own coordinates
+    basis = np.linalg.svd(normal.reshape(1, 3))[2][1:]  # two in-plane unit vectors
+    local = (P - centre) @ basis.T
+    lo, hi = local.min(axis=0), local.max(axis=0)
+    a, b = np.meshgrid(np.linspace(lo[0], hi[0], 2), np.linspace(lo[1], hi[1], 2))
+    patch = centre + a[..., None] * basis[0] + b[..., None] * basis[1]
+    length = 0.5 * float(np.max(hi - lo))
+
+    figure = Figure(figsize=(6.4, 5.6), layout="constrained")
+    axis = figure.add_subplot(projection="3d")
+    axis.plot(*P.T, color="tab:blue", linewidth=0.6, alpha=0.8, label="cleaned positions")
+    axis.plot_surface(
+        patch[..., 0], patch[..., 1], patch[..., 2], color="grey", alpha=0.25, linewidth=0
+    )
+    axis.quiver(*centre, *(length * normal), color="black", linewidth=2.0, label="plane normal")
+    for s, row in enumerate(rows):
+        unit = row / np.linalg.norm(row)
+        unit = unit * (np.sign(unit @ normal) or 1.0)  # a constraint has no sign
+        axis.quiver(
+            *centre, *(length * unit), color="red", linewidth=1.5, linestyle="--",
+            label="learnt constraint" if s == 0 else None,
+        )  # fmt: skip
+    span = np.max(P.max(axis=0) - P.min(axis=0)) / 2
+    middle = (P.max(axis=0) + P.min(axis=0)) / 2
+    axis.set_xlim(middle[0] - span, middle[0] + span)
+    axis.set_ylim(middle[1] - span, middle[1] + span)
+    axis.set_zlim(middle[2] - span, middle[2] + span)
+    axis.set_xlabel("x")
+    axis.set_ylabel("y")
+    axis.set_zlabel("z")
+    axis.legend(loc="upper left", fontsize="small")
+    if title:
+        axis.set_title(title, fontsize="medium")
     save_figure(figure, path)

@@ -1,7 +1,9 @@
 """Both steps of the paper's method chained: ũ_ns from (X, U), then Ã, Ñ and S.
 
 Algorithm 1, line 1 is :class:`~cclearn.NullSpaceComponent` (eq. ``learn-uns``); the rest
-is :class:`~cclearn.ConstraintModel` fitted on ũ_ns and ũ_ts = u − ũ_ns.
+is :class:`~cclearn.ConstraintModel` fitted on ũ_ns and ũ_ts = u − ũ_ns, or with
+``method="closed_form"`` the eigen-decomposition estimator
+:class:`~cclearn.closed_form.ClosedFormConstraint` (Armesto et al., 2018).
 """
 
 from __future__ import annotations
@@ -13,11 +15,14 @@ from numpy.typing import ArrayLike, NDArray
 from sklearn.utils.validation import check_is_fitted
 
 from ._base import ActionEstimator
-from ._validation import check_actions, check_matrix, check_same_rows, make_rng
+from ._validation import check_actions, check_choice, check_matrix, check_same_rows, make_rng
 from .constraints import ConstraintModel
 from .null_space import NullSpaceComponent
 
-__all__ = ["ProjectionLearner"]
+__all__ = ["METHODS", "ProjectionLearner"]
+
+#: Step-2 estimators: the paper's Levenberg–Marquardt fit or the closed form.
+METHODS = ("iterative", "closed_form")
 
 
 class ProjectionLearner(ActionEstimator):
@@ -33,7 +38,8 @@ class ProjectionLearner(ActionEstimator):
         Radial basis functions of a ``"state_dependent"`` constraint; ``None`` uses
         ``n_basis``.
     objective, rank_objective, n_constraints, tol, jacobian
-        Passed to :class:`ConstraintModel`.
+        Passed to :class:`ConstraintModel` (``objective`` and ``rank_objective`` are not
+        used by the closed form; ``n_constraints``, ``tol`` and ``jacobian`` are).
     linear_features : bool, default=False
         Append x to the basis of step 1.
     width_scale : float, default=1.0
@@ -42,12 +48,15 @@ class ProjectionLearner(ActionEstimator):
         Random restarts of step 1 (see :class:`NullSpaceComponent`).
     random_state : int, RandomState instance or None, default=None
         Seeds both steps.
+    method : {"iterative", "closed_form"}, default="iterative"
+        Step 2: the paper's :class:`ConstraintModel` (Algorithm 1, Levenberg–Marquardt) or
+        :class:`~cclearn.closed_form.ClosedFormConstraint` (eigen-decompositions).
 
     Attributes
     ----------
     null_space_ : NullSpaceComponent
         Fitted step 1.
-    constraint_ : ConstraintModel
+    constraint_ : ConstraintModel or ClosedFormConstraint
         Fitted step 2.
     n_constraints_ : int
         S.
@@ -70,6 +79,7 @@ class ProjectionLearner(ActionEstimator):
         width_scale: float = 1.0,
         n_restarts: int = 5,
         random_state=None,
+        method: str = "iterative",
     ):
         self.kind = kind
         self.n_basis = n_basis
@@ -83,8 +93,9 @@ class ProjectionLearner(ActionEstimator):
         self.width_scale = width_scale
         self.n_restarts = n_restarts
         self.random_state = random_state
+        self.method = method
 
-    def _steps(self, rng: np.random.Generator) -> tuple[NullSpaceComponent, ConstraintModel]:
+    def _steps(self, rng: np.random.Generator) -> tuple[NullSpaceComponent, ActionEstimator]:
         seeds = rng.integers(np.iinfo(np.int32).max, size=2)
         null_space = NullSpaceComponent(
             self.n_basis,
@@ -93,6 +104,20 @@ class ProjectionLearner(ActionEstimator):
             n_restarts=self.n_restarts,
             random_state=int(seeds[0]),
         )
+        check_choice(self.method, "method", METHODS)
+        if self.method == "closed_form":
+            from .closed_form import ClosedFormConstraint
+
+            closed_form = ClosedFormConstraint(
+                self.kind,
+                self.n_basis if self.constraint_basis is None else self.constraint_basis,
+                n_constraints=self.n_constraints,
+                tol=self.tol,
+                jacobian=self.jacobian,
+                width_scale=self.width_scale,
+                random_state=int(seeds[1]),
+            )
+            return null_space, closed_form
         constraint = ConstraintModel(
             self.kind,
             self.n_basis if self.constraint_basis is None else self.constraint_basis,

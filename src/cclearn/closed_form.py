@@ -1,0 +1,559 @@
+"""Step 2 in closed form: the constraint estimator of Armesto et al. (IJRR 2018).
+
+The constraint matrix is modelled as linear in its parameters, Ã(x) = W Φ(x), with fixed
+regressors Φ(x). Every constraint row w then satisfies a *linear* condition on each sample,
+wᵀ z_n = 0 with z_n = Φ(x_n) ũ_ns,n, so the rows are eigenvectors of small matrices built
+from the data and no iterative optimisation is needed (compare
+:class:`~cclearn.ConstraintModel`, which fits one row at a time by Levenberg–Marquardt).
+
+Notation (paper → code)
+-----------------------
+x_n                     ``X[n]``                        state
+ũ_ns,n, ũ_ts,n          ``U_ns[n]``, ``U_ts[n]``        null-space / task-space parts of u_n
+Φ(x)                    regressors, see ``kind``        Ã(x) = W Φ(x)
+β(x)                    ``basis_.transform(X)``         RBF features (``"state_dependent"``)
+J(x), Λ                 ``jacobian(X)``, ``selection_``  Ã(x) = Λ J(x) (``"selection"``)
+z_n = Φ(x_n) ũ_n        lifted samples                  wᵀ z_n = a_w(x_n)ᵀ ũ_n, a_w(x) = Φ(x)ᵀ w
+M_ns = Σ z_ns z_nsᵀ     null-space moment               wᵀ M_ns w = Σ_n (a_w(x_n)ᵀ ũ_ns,n)²
+M_ts = Σ z_ts z_tsᵀ     task-space moment               wᵀ M_ts w = Σ_n (a_w(x_n)ᵀ ũ_ts,n)²
+D = Σ Φ_n Φ_nᵀ          row-size metric                 wᵀ D w = Σ_n ‖a_w(x_n)‖²
+w_k                     ``components_[k]``              candidate rows, best first
+λ_k                     ``spectrum_``                   their generalised eigenvalues
+Ñ(x) = I − Ã⁺Ã          ``predict_projection``
+S                       ``n_constraints_``
+
+Regressors (``kind``)
+---------------------
+* ``"state_independent"``: Φ = I, so Ã = W and z_n = ũ_n.
+* ``"selection"``: Φ(x) = J(x), so Ã(x) = Λ J(x), W = Λ and z_n = J(x_n) ũ_n.
+* ``"state_dependent"``: Φ(x) = β(x) ⊗ I, i.e. every entry of Ã(x) is an RBF expansion
+  a_{sq}(x) = Σ_m W_{s,mq} β_m(x), and z_n = β(x_n) ⊗ ũ_n.
+
+Candidate rows
+--------------
+*Stationary constraints* (no ``U_ts``, A u = 0; Armesto et al.'s case): the rows with the
+smallest null-space error per unit row size, the generalised eigenvectors of
+M_ns w = μ (D + δ I) w with the smallest μ; a row is a candidate while its share
+μ n / Σ‖ũ_ns‖² of the null-space energy is at most ``tol`` (weight ω = 1 − share / tol).
+
+*With a task part* (``U_ts`` given, A ũ_ts ≠ 0 while A ũ_ns = 0) the task term decides
+which rows are constraints: a row w lowers the paper's eq. ``learn-n-with-tasks`` on the
+data it touches exactly when its task-space energy exceeds its null-space energy, i.e.
+when the task-energy fraction λ(w) = wᵀM_ts w / wᵀ(M_ns + M_ts) w exceeds ½; candidates
+get the weight ω = 2λ − 1, the net decrease per unit of energy.
+
+* Constant kinds (``"state_independent"``, ``"selection"``): the rows are still those of
+  the stationary eigenproblem above, ordered by μ, and the fraction only filters them.
+  They are therefore not pulled towards ũ_ts, which for a learnt ũ_ns carries all of
+  step 1's error (ũ_ts = u − ũ_ns); for ``"state_independent"`` the first row is exactly
+  the minimiser of eq. ``learn-n-uns`` that Algorithm 1 fits first.
+* ``"state_dependent"``: the stationary eigenproblem has hundreds of near-null rows here
+  (every scalar field times a true row, plus rows the data barely excite), so the rows
+  are instead the stationary points of λ itself, M_ts w = λ (M_ns + M_ts + δ I) w, largest
+  λ first. A direction that the data never excite has both energies zero and gets λ = 0
+  thanks to the ridge δ, where a plain ratio wᵀM_ns w / wᵀM_ts w would be 0/0. On the
+  arm with the true components this keeps ~60 of 300 eigenvectors instead of ~270 and
+  gives a 5–30× lower NPPE than filtering the stationary rows.
+
+Every candidate is scaled to a root-mean-square row norm ‖a_w(x_n)‖ of one over the
+training states (wᵀ D w = n), so that rows the data barely constrain are not amplified.
+
+Rank
+----
+For ``"state_dependent"`` any scalar field g(x) times a true row is again a (near-)null
+row, so about ``n_basis`` candidates describe each constraint. Their rows at a state all
+lie in the same row space, which is read off per state from the SVD of the weighted stack
+[ω_k w_kᵀ Φ(x)]_k (vectorised over samples), right singular vectors ordered by singular
+value. For the constant kinds the candidates themselves, best first, are orthonormalised.
+Either way this gives nested orthonormal bases V_1(x) ⊂ V_2(x) ⊂ …, and S is chosen on the
+training data from the paper's objectives evaluated exactly for every S':
+
+* with ``U_ts``: S is the smallest minimiser of eq. ``learn-n-with-tasks``,
+  E(S') = Σ ‖V_{S'} ũ_ns‖² + ‖ũ_ts‖² − ‖V_{S'} ũ_ts‖² — no tolerance is needed, since
+  the extra or missing row each cost energy (paper §3.3);
+* without: eq. ``learn-n-uns`` alone cannot penalise a missing row (paper §3.3.1), so rows
+  are added while each raises it by at most ``tol`` × Σ‖ũ_ns‖² (the largest S consistent
+  with the data, the paper's "lowest rank of Ñ" heuristic).
+
+``n_constraints`` overrides the choice.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+import scipy.linalg
+from numpy.typing import ArrayLike, NDArray
+from sklearn.utils.validation import check_is_fitted
+
+from ._base import ActionEstimator
+from ._optimize import single_threaded_blas
+from ._validation import (
+    check_actions,
+    check_choice,
+    check_matrix,
+    check_nonnegative_float,
+    check_positive_int,
+    check_same_rows,
+    check_stack,
+    make_rng,
+)
+from .basis import RadialBasis
+
+__all__ = ["ClosedFormConstraint", "CLOSED_FORM_KINDS"]
+
+CLOSED_FORM_KINDS = ("state_dependent", "state_independent", "selection")
+
+# Energies equal to within this fraction of the total count as ties when S is chosen.
+_TIE = 1e-12
+# Weight given to candidates taken beyond the rule only to reach a fixed n_constraints.
+_FILL_WEIGHT = 1e-3
+
+
+class ClosedFormConstraint(ActionEstimator):
+    """Learn Ã(x) = W Φ(x) and Ñ(x) = I − Ã⁺Ã by eigen-decompositions (no iterations).
+
+    The closed-form alternative of Armesto et al. (2018) to :class:`ConstraintModel`, with
+    the same ``fit`` signature and predictions; see the module docstring for the method.
+
+    Parameters
+    ----------
+    kind : {"state_dependent", "state_independent", "selection"}, default="state_dependent"
+        Regressors Φ(x): RBF expansions β(x) ⊗ I, the identity (constant Ã), or the
+        Jacobian J(x) (Ã = Λ J(x), paper eq. ``learn-lambda``).
+    n_basis : int, default=16
+        Radial basis functions for ``"state_dependent"`` (ignored otherwise).
+    n_constraints : int or None, default=None
+        Fix S instead of choosing it.
+    tol : float, default=1e-2
+        Used only without ``U_ts``: a candidate row may carry at most ``tol`` of the
+        null-space energy Σ‖ũ_ns‖², and S grows while each added row raises eq.
+        ``learn-n-uns`` by at most ``tol`` × Σ‖ũ_ns‖². Set it above the share of noise
+        energy along one direction. With ``U_ts`` the choice needs no tolerance.
+    ridge : float, default=1e-10
+        δ, as a fraction of the mean eigenvalue of the normalising matrix; keeps the
+        generalised eigenproblems definite where the data do not excite a direction.
+    jacobian : callable or None, default=None
+        For ``"selection"``: maps states (n, n_state) to Jacobians (n, n_task, n_action).
+    linear_features : bool, default=False
+        Append x to β(x) for ``"state_dependent"``.
+    width_scale : float, default=1.0
+        Kernel width as a multiple of the mean distance between centres.
+    random_state : int, RandomState instance or None, default=None
+        Seeds the k-means placement of the RBF centres (the only randomness).
+
+    Attributes
+    ----------
+    n_constraints_ : int
+        S.
+    components_ : ndarray of shape (K, n_features, n_width)
+        Candidate rows w_k, best first, each scaled to a root-mean-square row norm of one
+        over the training states; n_width is n_action (n_task for ``"selection"``) and
+        n_features is 1 for the constant kinds.
+    component_weights_ : ndarray of shape (K,)
+        ω_k in (0, 1]: 2λ_k − 1 with a task part, 1 − share_k / tol without.
+    spectrum_ : ndarray of shape (n_features * n_width,)
+        One value per eigenvector, in the order considered (best first): the task-energy
+        fraction λ with a task part, the null-space energy share without.
+    selection_ : ndarray of shape (S, n_task)
+        Λ with orthonormal rows (``"selection"`` only).
+    rank_trace_ : dict of str to ndarray of shape (S_max + 1,)
+        Values of ``"ns"``, ``"ts"`` and ``"combined"`` objectives on the training data
+        for S' = 0, 1, …, S_max rows.
+    rank_scale_ : float
+        Σ‖ũ_ns‖² + Σ‖ũ_ts‖², the unit of ``tol``.
+    basis_ : RadialBasis or None
+        Fitted basis (``"state_dependent"`` only).
+    n_features_in_ : int
+    n_action_ : int
+    n_task_ : int
+        Rows of the Jacobian (``"selection"`` only; else equal to n_action).
+
+    References
+    ----------
+    .. [1] Armesto, Moura, Ivan, Erden, Sala and Vijayakumar, "Constraint-aware learning of
+       policies by demonstration", IJRR 37(13-14), 2018, doi:10.1177/0278364918784354.
+    .. [2] Lin and Howard, "Learning null space projections in operational space
+       formulation", 2016, §3 (objectives and the rank argument used to choose S).
+    """
+
+    def __init__(
+        self,
+        kind: str = "state_dependent",
+        n_basis: int = 16,
+        *,
+        n_constraints: int | None = None,
+        tol: float = 1e-2,
+        ridge: float = 1e-10,
+        jacobian: Callable[[NDArray[np.float64]], ArrayLike] | None = None,
+        linear_features: bool = False,
+        width_scale: float = 1.0,
+        random_state=None,
+    ):
+        self.kind = kind
+        self.n_basis = n_basis
+        self.n_constraints = n_constraints
+        self.tol = tol
+        self.ridge = ridge
+        self.jacobian = jacobian
+        self.linear_features = linear_features
+        self.width_scale = width_scale
+        self.random_state = random_state
+
+    # ----------------------------------------------------------------- validation
+    def _check_params(self) -> None:
+        check_choice(self.kind, "kind", CLOSED_FORM_KINDS)
+        check_positive_int(self.n_basis, "n_basis")
+        check_nonnegative_float(self.tol, "tol")
+        check_nonnegative_float(self.ridge, "ridge")
+        if not isinstance(self.linear_features, (bool, np.bool_)):
+            raise ValueError(
+                f"linear_features must be True or False; got {self.linear_features!r}."
+            )
+        if check_nonnegative_float(self.width_scale, "width_scale") == 0:
+            raise ValueError("width_scale must be positive; got 0.")
+        if self.n_constraints is not None and (
+            isinstance(self.n_constraints, bool)
+            or not isinstance(self.n_constraints, (int, np.integer))
+            or self.n_constraints < 0
+        ):
+            raise ValueError(
+                "n_constraints must be None or a non-negative integer; "
+                f"got {self.n_constraints!r}."
+            )
+        if self.kind == "selection":
+            if not callable(self.jacobian):
+                raise ValueError(
+                    "kind='selection' needs jacobian=f, a callable mapping states of shape "
+                    "(n, n_state) to Jacobians of shape (n, n_task, n_action); "
+                    f"got {self.jacobian!r}."
+                )
+        elif self.jacobian is not None:
+            raise ValueError(
+                f"jacobian is used only with kind='selection'; got kind={self.kind!r}. "
+                "Drop the jacobian or choose kind='selection'."
+            )
+
+    def _jacobians(self, X: NDArray[np.float64], n_action: int, n_task: int | None):
+        try:
+            raw = self.jacobian(X.copy())
+        except Exception as exc:  # the user's callable: report what it raised
+            raise ValueError(f"jacobian(X) raised {type(exc).__name__}: {exc}") from exc
+        return check_stack(raw, "jacobian(X)", (X.shape[0], n_task, n_action))
+
+    # ---------------------------------------------------------------- regressors
+    def _regressors(self, X: NDArray[np.float64]):
+        """Features (n, n_features) or Jacobians (n, n_task, n_action) at fitted states."""
+        if self.kind == "selection":
+            return self._jacobians(X, self.n_action_, self.n_task_)
+        if self.basis_ is not None:
+            return self.basis_.transform(X)
+        return np.ones((X.shape[0], 1))
+
+    def _lift(self, regressors, U: NDArray[np.float64]) -> NDArray[np.float64]:
+        """z_n = Φ(x_n) u_n for every sample, shape (n, n_parameters)."""
+        if self.kind == "selection":
+            return np.einsum("ntq,nq->nt", regressors, U)
+        return np.einsum("nf,nq->nfq", regressors, U).reshape(U.shape[0], -1)
+
+    def _row_metric(self, regressors, n_action: int) -> NDArray[np.float64]:
+        """D with wᵀ D w = Σ_n ‖w ᵀ Φ(x_n)‖², shape (n_parameters, n_parameters)."""
+        if self.kind == "selection":
+            return np.einsum("ntq,nsq->ts", regressors, regressors)
+        return np.kron(regressors.T @ regressors, np.eye(n_action))
+
+    # ------------------------------------------------------------------ fitting
+    def fit(
+        self, X: ArrayLike, U_ns: ArrayLike, U_ts: ArrayLike | None = None
+    ) -> ClosedFormConstraint:
+        """Find the candidate rows and choose their number.
+
+        Parameters
+        ----------
+        X : array-like of shape (n_samples, n_state)
+        U_ns : array-like of shape (n_samples, n_action)
+            Null-space components ũ_ns (learnt, or true when known).
+        U_ts : array-like of shape (n_samples, n_action), optional
+            Task-space components ũ_ts = u − ũ_ns. Without it the constraint is treated as
+            stationary (A u = 0) and S is chosen with ``tol``.
+
+        Returns
+        -------
+        self
+        """
+        self._check_params()
+        X = check_matrix(X, "X")
+        if U_ns is None:
+            check_actions(U_ns, "U_ns")  # raises: U_ns is required
+        U_ns = check_matrix(U_ns, "U_ns")
+        if U_ns.shape[1] < 2:
+            raise ValueError(
+                f"U_ns must have at least 2 columns (action dimensions); got shape {U_ns.shape}."
+            )
+        n_samples, n_action = U_ns.shape
+        if U_ts is not None:
+            U_ts = check_matrix(U_ts, "U_ts", n_columns=n_action)
+            check_same_rows(X=X, U_ns=U_ns, U_ts=U_ts)
+        else:
+            check_same_rows(X=X, U_ns=U_ns)
+        energy_ns = float(np.sum(U_ns**2))
+        energy_ts = float(np.sum(U_ts**2)) if U_ts is not None else 0.0
+        if energy_ns <= 1e-20 * max(energy_ns + energy_ts, 1e-300):
+            raise ValueError(
+                "U_ns is numerically zero everywhere: the data look fully constrained "
+                "(S = n_action), which leaves no null space to learn from."
+            )
+        rng = make_rng(self.random_state)
+
+        self.basis_ = None
+        self.n_action_ = n_action
+        self.n_task_ = n_action
+        if self.kind == "state_dependent":
+            if n_samples < self.n_basis:
+                raise ValueError(
+                    f"need at least as many samples as basis functions: got {n_samples} "
+                    f"samples and n_basis={self.n_basis}."
+                )
+            self.basis_ = RadialBasis(
+                self.n_basis, width_scale=self.width_scale, linear_features=self.linear_features
+            ).fit(X, rng)
+            regressors = self.basis_.transform(X)
+            shape = (regressors.shape[1], n_action)
+            max_constraints = n_action
+        elif self.kind == "selection":
+            regressors = self._jacobians(X, n_action, None)
+            self.n_task_ = regressors.shape[1]
+            shape = (1, self.n_task_)
+            max_constraints = min(self.n_task_, n_action)
+        else:
+            regressors = np.ones((n_samples, 1))
+            shape = (1, n_action)
+            max_constraints = n_action
+        if self.n_constraints is not None and self.n_constraints > max_constraints:
+            raise ValueError(
+                f"n_constraints must be at most {max_constraints} here; got {self.n_constraints}."
+            )
+
+        with single_threaded_blas():  # small dense problems: BLAS threads only cost here
+            components, weights, spectrum = self._candidates(
+                regressors, U_ns, U_ts, energy_ns, n_action, shape
+            )
+        self.components_ = components
+        self.component_weights_ = weights
+        self.spectrum_ = spectrum
+        self.n_features_in_ = X.shape[1]
+
+        # nested orthonormal bases V_1 ⊂ V_2 ⊂ … at the training states, all S' at once
+        s_max = min(len(components), max_constraints)
+        with single_threaded_blas():
+            rows = self._nested_rows(regressors, s_max)
+        trace = _objective_trace(rows, U_ns, U_ts)
+        scale = energy_ns + energy_ts
+        if self.n_constraints is not None:
+            n_constraints = int(self.n_constraints)
+        elif U_ts is not None:
+            combined = trace["combined"]
+            n_constraints = int(np.flatnonzero(combined <= combined.min() + _TIE * scale)[0])
+        else:
+            growth = np.diff(trace["ns"]) > self.tol * energy_ns
+            n_constraints = int(np.argmax(growth)) if growth.any() else s_max
+        self.n_constraints_ = n_constraints
+        if self.kind == "selection":
+            self.selection_ = _orthonormal_rows(components[:n_constraints, 0, :])
+        self.rank_trace_ = trace
+        self.rank_scale_ = scale
+        return self
+
+    def _candidates(self, regressors, U_ns, U_ts, energy_ns, n_action, shape):
+        """Candidate rows (K, *shape) best first, their weights (K,) and the spectrum."""
+        Z_ns = self._lift(regressors, U_ns)
+        M_ns = Z_ns.T @ Z_ns
+        D = self._row_metric(regressors, n_action)
+        n_samples, n_parameters = Z_ns.shape
+        eye = np.eye(n_parameters)
+        if U_ts is not None:
+            Z_ts = self._lift(regressors, U_ts)
+        if U_ts is not None and self.kind == "state_dependent":
+            # task-energy fraction λ: M_ts w = λ (M_ns + M_ts + δ I) w, best (largest) first
+            M_ts = Z_ts.T @ Z_ts
+            B = M_ns + M_ts
+            B += self.ridge * max(np.trace(B), 1e-300) / n_parameters * eye
+            values, vectors = scipy.linalg.eigh(M_ts, B)
+            order = np.argsort(-values, kind="stable")
+            spectrum, vectors = values[order], vectors[:, order]
+            return self._keep(vectors, 2.0 * spectrum - 1.0, spectrum, D, n_samples, shape)
+        # smallest null-space error per unit row size: M_ns w = μ (D + δ I) w, best first
+        B = D + self.ridge * max(np.trace(D), 1e-300) / n_parameters * eye
+        values, vectors = scipy.linalg.eigh(M_ns, B)
+        order = np.argsort(values, kind="stable")
+        values, vectors = values[order], vectors[:, order]
+        if U_ts is not None:
+            # kept while the task-space energy along the row exceeds its null-space energy
+            ns = np.sum((Z_ns @ vectors) ** 2, axis=0)
+            ts = np.sum((Z_ts @ vectors) ** 2, axis=0)
+            spectrum = np.where(ns + ts > 0, ts / np.maximum(ns + ts, 1e-300), 0.0)
+            weights = 2.0 * spectrum - 1.0
+        else:
+            # wᵀ D w ≈ 1: share of the null-space energy carried by a row of RMS norm one
+            spectrum = np.clip(values, 0.0, None) * n_samples / energy_ns
+            tol = float(self.tol)
+            weights = 1.0 - spectrum / tol if tol > 0 else np.where(spectrum <= 0, 1.0, -1.0)
+        return self._keep(vectors, weights, spectrum, D, n_samples, shape)
+
+    def _keep(self, vectors, weights, spectrum, D, n_samples, shape):
+        """The candidates with positive weight (at least enough for a fixed S), rescaled."""
+        n_parameters = vectors.shape[0]
+        chosen = np.flatnonzero(weights > 0)
+        if self.n_constraints is not None:
+            # enough candidates for S rows: one per constraint, n_features for RBF rows
+            needed = min(int(self.n_constraints) * shape[0], n_parameters) - len(chosen)
+            if needed > 0:
+                chosen = np.sort(np.concatenate([chosen, np.flatnonzero(weights <= 0)[:needed]]))
+        n_keep = len(chosen)
+        vectors = vectors[:, chosen].T
+        weights = np.maximum(weights[chosen], _FILL_WEIGHT)
+        # scale every row to an RMS norm of one over the training states
+        size = np.sqrt(np.maximum(np.einsum("kp,pq,kq->k", vectors, D, vectors), 1e-300))
+        vectors = vectors * (np.sqrt(n_samples) / size)[:, None]
+        return vectors.reshape(n_keep, *shape), weights, spectrum
+
+    def _nested_rows(self, regressors, n_rows: int) -> NDArray[np.float64]:
+        """Orthonormal rows (n, n_rows, n_action) whose first S' span Ã(x) with S' rows."""
+        n_samples = regressors.shape[0]
+        if n_rows == 0:
+            return np.zeros((n_samples, 0, self.n_action_))
+        if self.kind == "state_dependent":
+            weighted = self.components_ * self.component_weights_[:, None, None]
+            stack = np.einsum("nf,kfq->nkq", regressors, weighted)
+            _, _, vh = np.linalg.svd(stack, full_matrices=False)
+            return vh[:, :n_rows, :]
+        rows = _orthonormal_rows(self.components_[:n_rows, 0, :])
+        if self.kind == "state_independent":
+            return np.broadcast_to(rows, (n_samples, *rows.shape)).copy()
+        return _orthonormal_stack(np.einsum("st,ntq->nsq", rows, regressors))
+
+    # --------------------------------------------------------------- prediction
+    def _rows(self, X: ArrayLike) -> NDArray[np.float64]:
+        check_is_fitted(self, "n_constraints_")
+        X = check_matrix(X, "X", n_columns=self.n_features_in_)
+        if self.n_constraints_ == 0:
+            return np.zeros((X.shape[0], 0, self.n_action_))
+        regressors = self._regressors(X)
+        with single_threaded_blas():
+            return self._nested_rows(regressors, self.n_constraints_)
+
+    def predict_constraint(self, X: ArrayLike) -> NDArray[np.float64]:
+        """Predict the constraint matrix Ã(x).
+
+        Parameters
+        ----------
+        X : array-like of shape (n_samples, n_state)
+
+        Returns
+        -------
+        ndarray of shape (n_samples, S, n_action)
+            Orthonormal rows for the ``state_*`` kinds; Λ J(x) for ``"selection"``.
+            Ã is defined only up to its row space: compare projections, not raw rows.
+        """
+        if getattr(self, "kind", None) == "selection" and hasattr(self, "n_constraints_"):
+            X = check_matrix(X, "X", n_columns=self.n_features_in_)
+            if self.n_constraints_ == 0:
+                return np.zeros((X.shape[0], 0, self.n_action_))
+            jacobians = self._jacobians(X, self.n_action_, self.n_task_)
+            return np.einsum("st,ntq->nsq", self.selection_, jacobians)
+        return self._rows(X)
+
+    def predict_projection(self, X: ArrayLike) -> NDArray[np.float64]:
+        """Predict the null-space projection Ñ(x) = I − Ã⁺Ã.
+
+        Parameters
+        ----------
+        X : array-like of shape (n_samples, n_state)
+
+        Returns
+        -------
+        ndarray of shape (n_samples, n_action, n_action)
+            Symmetric, idempotent, of rank n_action − S.
+        """
+        rows = self._rows(X)
+        return np.eye(self.n_action_) - np.einsum("nsq,nsr->nqr", rows, rows)
+
+    # -------------------------------------------------------------- persistence
+    def _persist_state(self, prefix: str, arrays: dict) -> dict:
+        """Arrays into ``arrays`` (keys under ``prefix``); the JSON-able rest returned."""
+        arrays[prefix + "components"] = self.components_
+        arrays[prefix + "component_weights"] = self.component_weights_
+        arrays[prefix + "spectrum"] = self.spectrum_
+        for name, values in self.rank_trace_.items():
+            arrays[prefix + "rank_trace/" + name] = values
+        if self.kind == "selection":
+            arrays[prefix + "selection"] = self.selection_
+        basis = None
+        if self.basis_ is not None:
+            arrays[prefix + "basis/centres"] = self.basis_.centres
+            basis = {
+                "n_basis": self.basis_.n_basis,
+                "width": self.basis_.width,
+                "width_scale": self.basis_.width_scale,
+                "linear_features": self.basis_.linear_features,
+            }
+        return {
+            "basis": basis,
+            "scalars": {
+                "n_constraints_": int(self.n_constraints_),
+                "rank_scale_": float(self.rank_scale_),
+                "n_features_in_": int(self.n_features_in_),
+                "n_action_": int(self.n_action_),
+                "n_task_": int(self.n_task_),
+            },
+        }
+
+    def _restore_state(self, meta: dict, prefix: str, arrays: dict, jacobian) -> None:
+        """Set the arrays saved by :meth:`_persist_state` back (scalars are already set)."""
+        self.components_ = arrays[prefix + "components"]
+        self.component_weights_ = arrays[prefix + "component_weights"]
+        self.spectrum_ = arrays[prefix + "spectrum"]
+        self.rank_trace_ = {
+            name: arrays[prefix + "rank_trace/" + name] for name in ("ns", "ts", "combined")
+        }
+        if self.kind == "selection":
+            self.selection_ = arrays[prefix + "selection"]
+        self.basis_ = None
+        if meta.get("basis") is not None:
+            info = meta["basis"]
+            self.basis_ = RadialBasis(
+                info["n_basis"],
+                width_scale=info["width_scale"],
+                linear_features=info["linear_features"],
+            )
+            self.basis_.set_params(arrays[prefix + "basis/centres"], info["width"])
+
+
+def _orthonormal_rows(rows: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Gram–Schmidt of the rows (S, m) in order: row s spans the first s + 1 given rows."""
+    if rows.shape[0] == 0:
+        return rows.copy()
+    q, r = np.linalg.qr(rows.T)
+    return (q * np.sign(np.where(np.diag(r) == 0, 1.0, np.diag(r)))).T
+
+
+def _orthonormal_stack(rows: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Per-sample Gram–Schmidt of stacked rows (n, S, m), nested as in _orthonormal_rows."""
+    q, _ = np.linalg.qr(np.swapaxes(rows, 1, 2))
+    return np.swapaxes(q, 1, 2)
+
+
+def _objective_trace(rows, U_ns, U_ts) -> dict[str, NDArray[np.float64]]:
+    """Eqs. ``learn-n-uns``, ``learn-n-uts`` and their sum for S' = 0 … S_max nested rows.
+
+    With orthonormal rows ‖ũ − Ñũ‖² = ‖V ũ‖², so every S' follows from one cumulative sum.
+    """
+    ns = np.concatenate([[0.0], np.cumsum(np.sum(np.einsum("nsq,nq->ns", rows, U_ns) ** 2, 0))])
+    if U_ts is None:
+        ts = np.zeros_like(ns)
+    else:
+        along = np.sum(np.einsum("nsq,nq->ns", rows, U_ts) ** 2, axis=0)
+        ts = float(np.sum(U_ts**2)) - np.concatenate([[0.0], np.cumsum(along)])
+        ts = np.maximum(ts, 0.0)
+    return {"ns": ns, "ts": ts, "combined": ns + ts}
