@@ -261,3 +261,17 @@ def test_csv_blank_lines_are_skipped_and_values_round_trip(tmp_path):
     path.write_text(path.read_text() + "\n\n")
     (read,) = read_columns(path, ["b", "a"])
     assert_allclose(read, values[:, ::-1], rtol=0, atol=0)
+
+
+@pytest.mark.parametrize(
+    "args, fragment",
+    [
+        (("fit",), "Missing argument"),
+        (("predict",), "Missing argument"),
+        (("fit", "data.csv", "--bogus", "x"), "No such option"),
+        (("bogus",), "No such command"),
+        (("reproduce", "nope"), "Invalid value"),
+    ],
+)
+def test_usage_errors_are_one_line(args, fragment, tmp_path):
+    assert_one_line_error(run(*args, cwd=tmp_path), fragment)

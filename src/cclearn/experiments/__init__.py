@@ -14,6 +14,8 @@ name                      paper                                            modul
 ``sweep-size``            Fig. 6 left, errors against training-set size    :mod:`.sweep_size`
 ``sweep-noise``           Fig. 6 right, errors against training noise      :mod:`.sweep_noise`
 ``trajectories``          Fig. 7, arm paths under learnt and true Ñ        :mod:`.trajectories`
+``adapt``                 §2, learnt Ñ and π̃ under a new constraint/task  :mod:`.adapt`
+``compare``               iterative (Algorithm 1) against closed-form Ã     :mod:`.compare`
 ========================  ===============================================  ==================
 
 These sit on top of the library (and need joblib, tqdm and matplotlib); ``import cclearn``
@@ -25,9 +27,19 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
-from . import arm, rank, sweep_noise, sweep_size, toy, trajectories
+from . import adapt, arm, compare, rank, sweep_noise, sweep_size, toy, trajectories
 
-__all__ = ["EXPERIMENTS", "arm", "rank", "sweep_noise", "sweep_size", "toy", "trajectories"]
+__all__ = [
+    "EXPERIMENTS",
+    "adapt",
+    "arm",
+    "compare",
+    "rank",
+    "sweep_noise",
+    "sweep_size",
+    "toy",
+    "trajectories",
+]
 
 #: Runner of each experiment by its command-line name, in the order ``all`` runs them.
 EXPERIMENTS: dict[str, Callable[..., dict[str, Any]]] = {
@@ -37,4 +49,6 @@ EXPERIMENTS: dict[str, Callable[..., dict[str, Any]]] = {
     sweep_size.NAME: sweep_size.run,
     sweep_noise.NAME: sweep_noise.run,
     trajectories.NAME: trajectories.run,
+    adapt.NAME: adapt.run,
+    compare.NAME: compare.run,
 }

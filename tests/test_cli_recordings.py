@@ -1,0 +1,108 @@
+"""``cclearn fit`` in recording mode (--positions ... --velocity-from-positions)."""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+import pytest
+from test_cli import assert_one_line_error, run
+from test_recordings import NORMAL, REAL, surface_recording, write_recording
+
+import cclearn
+from cclearn import recordings
+from cclearn.constraints import ConstraintModel
+
+BASE = ("--positions", "x,y,z", "--time", "rosbagTimestamp", "--velocity-from-positions")
+
+
+@pytest.fixture(scope="module")
+def recording(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("recording")
+    t, P = surface_recording(n=1500, noise=5e-4)
+    P[700:720] *= -1.0  # a hemisphere flip
+    path = folder / "plane.csv"
+    write_recording(path, t, P)
+    return path
+
+
+def test_fit_learns_the_surface_and_reports(recording, tmp_path):
+    model_path = tmp_path / "surface.npz"
+    figure = tmp_path / "surface.png"
+    result = run("fit", recording, *BASE, "--out", model_path, "--figure", figure)
+    assert result.returncode == 0, result.stderr
+    out = result.stdout
+    assert "20  sign flip" in out
+    assert "constraints found: 1" in out and "rule: keep a constraint" in out
+    angle = float(re.search(r"plane normal: ([0-9.]+) deg", out).group(1))
+    assert angle < 1.0
+    npoe = float(re.search(r"held-out NPOE .*\): ([0-9.e-]+) \(", out).group(1))
+    assert npoe < 0.01
+    model = cclearn.load(model_path)
+    assert isinstance(model, ConstraintModel) and model.n_constraints_ == 1
+    learnt = model.predict_constraint(np.zeros((1, 3)))[0]
+    assert recordings.constraint_angle(learnt, NORMAL) < 1.0
+    assert figure.read_bytes().startswith(b"\x89PNG")
+
+
+def test_fixed_number_of_constraints_and_two_files(recording, tmp_path):
+    model_path = tmp_path / "m.npz"
+    result = run("fit", recording, recording, *BASE, "--out", model_path, "--n-constraints", 2)
+    assert result.returncode == 0, result.stderr
+    assert "constraints found: 2" in result.stdout and "S = 2 given" in result.stdout
+    assert "in 2 trajectory(ies)" in result.stdout
+
+
+@pytest.mark.parametrize(
+    ("args", "fragment"),
+    [
+        (("--positions", "x,y,z", "--time", "rosbagTimestamp"), "needs --velocity-from-positions"),
+        (("--velocity-from-positions", "--time", "rosbagTimestamp"), "needs --positions"),
+        (("--positions", "x,y,z", "--velocity-from-positions"), "needs --time"),
+        ((*BASE, "--states", "x,y,z"), "cannot be combined with --states"),
+        (("--states", "x,y", "--actions", "z,w", "--figure", "f.png"), "--figure belong"),
+        (("--states", "x,y", "--actions", "z,w", "--time", "t"), "--time belong"),
+        ((), "needs --states and --actions"),
+        ((*BASE, "--kind", "selection"), "Jacobian"),
+        ((*BASE, "--positions", "x,x"), "more than once"),
+    ],
+)
+def test_bad_combinations_are_one_line_errors(recording, tmp_path, args, fragment):
+    result = run("fit", recording, *args, "--out", tmp_path / "m.npz")
+    assert_one_line_error(result, fragment)
+    assert not (tmp_path / "m.npz").exists()
+
+
+def test_states_mode_takes_one_file(recording, tmp_path):
+    result = run(
+        "fit", recording, recording, "--states", "x", "--actions", "y,z", "--out", tmp_path / "m"
+    )
+    assert_one_line_error(result, "reads one DATA file; got 2")
+
+
+def test_malformed_recording_names_the_line(tmp_path):
+    t, P = surface_recording(n=40)
+    path = tmp_path / "bad.csv"
+    write_recording(path, t, P)
+    lines = path.read_text().splitlines()
+    lines[12] = "1,2"
+    path.write_text("\n".join(lines) + "\n")
+    result = run("fit", path, *BASE, "--out", tmp_path / "m.npz")
+    assert_one_line_error(result, "line 13", "2 field(s)")
+
+
+def test_unknown_position_column(recording, tmp_path):
+    result = run(
+        "fit", recording, "--positions", "x,y,q", "--time", "rosbagTimestamp",
+        "--velocity-from-positions", "--out", tmp_path / "m.npz",
+    )  # fmt: skip
+    assert_one_line_error(result, "'q'", "x.1 or by position as #k")
+
+
+@pytest.mark.skipif(not REAL.is_file(), reason=f"the real recording is absent: {REAL}")
+def test_real_recording(tmp_path):
+    result = run("fit", REAL, *BASE, "--out", tmp_path / "real.npz")
+    assert result.returncode == 0, result.stderr
+    assert "constraints found: 1" in result.stdout
+    angle = float(re.search(r"plane normal: ([0-9.]+) deg", result.stdout).group(1))
+    assert angle < 10.0
