@@ -93,6 +93,20 @@ def test_fit_reports_constraints_and_saves_a_loadable_model(toy):
     assert model.n_features_in_ == 2 and model.n_constraints_ == 1
 
 
+def test_fit_with_the_closed_form_estimator(toy, tmp_path):
+    model_path = tmp_path / "closed.npz"
+    result = run(
+        "fit", toy["csv"], "--states", "x0,x1", "--actions", "u0,u1", "--out", model_path,
+        "--n-basis", 8, "--method", "closed_form",
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    assert "constraints found: 1" in result.stdout
+    model = cclearn.load(model_path)
+    assert model.method == "closed_form"
+    assert isinstance(model.constraint_, cclearn.ClosedFormConstraint)
+    assert model.predict_projection(toy["data"].X[:3]).shape == (3, 2, 2)
+
+
 @pytest.mark.parametrize("suffix", [".csv", ".npz"])
 def test_predict_writes_null_space_and_projection(toy, tmp_path, suffix):
     out = tmp_path / f"prediction{suffix}"

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from cclearn import recordings
+from cclearn import ClosedFormConstraint, recordings
 from cclearn._tabular import read_csv_table
 from cclearn.constraints import ConstraintModel
 
@@ -321,6 +321,21 @@ def test_fit_surface_rule_and_fixed_s():
         recordings.fit_surface(P, estimate.velocities)
     with pytest.raises(ValueError, match="kind"):
         recordings.fit_surface(P, estimate.velocities, 1.0, kind="selection")
+
+
+def test_closed_form_surface_fit_agrees_with_the_iterative_one():
+    t, P = surface_recording(n=1000, noise=5e-4)
+    estimate = recordings.estimate_velocity(t, P)
+    sigma = estimate.difference_noise
+    iterative = recordings.fit_surface(P, estimate.velocities, sigma)
+    closed = recordings.fit_surface(P, estimate.velocities, sigma, method="closed_form")
+    assert isinstance(closed.model, ClosedFormConstraint)
+    assert closed.n_constraints == iterative.n_constraints == 1
+    rows = [fit.model.predict_constraint(P[:1])[0] for fit in (iterative, closed)]
+    assert recordings.constraint_angle(rows[1], NORMAL) < 1.0
+    assert recordings.constraint_angle(rows[1], rows[0][0]) < 0.1
+    with pytest.raises(ValueError, match="method"):
+        recordings.fit_surface(P, estimate.velocities, sigma, method="newton")
 
 
 def test_validate_surface_checks_its_input():

@@ -418,6 +418,13 @@ def demo(out_dir: Path, seed: int, n_trajectories: int) -> None:
     default=None,
     help="Fix the number of constraints instead of choosing it.",
 )
+@click.option(
+    "--method",
+    type=click.Choice(["iterative", "closed_form"]),
+    default="iterative",
+    show_default=True,
+    help="Step 2: Algorithm 1 (Levenberg-Marquardt) or the closed-form estimator.",
+)
 @click.option("--seed", type=int, default=0, show_default=True, help="Random seed.")
 def fit(
     data: tuple[Path, ...],
@@ -433,6 +440,7 @@ def fit(
     kind: str | None,
     n_basis: int,
     n_constraints: int | None,
+    method: str,
     seed: int,
 ) -> None:
     """Fit a model to states and actions in DATA and save it.
@@ -457,7 +465,8 @@ def fit(
     if positions is not None or velocity_from_positions:
         _fit_recording(
             data, states, actions, positions, time_column, velocity_from_positions, time_unit,
-            trajectory_column, figure_path, model_path, kind, n_basis, n_constraints, seed,
+            trajectory_column, figure_path, model_path, kind, n_basis, n_constraints, method,
+            seed,
         )  # fmt: skip
         return
     given = [name for name, value in recording_options.items() if value is not None]
@@ -481,7 +490,11 @@ def fit(
     _check_folder(model_path)
     X, U = read_columns(data_path, states, actions, min_rows=2)
     model = cclearn.ProjectionLearner(
-        kind=kind, n_basis=n_basis, n_constraints=n_constraints, random_state=seed
+        kind=kind,
+        n_basis=n_basis,
+        n_constraints=n_constraints,
+        method=method,
+        random_state=seed,
     )
     tic = time.perf_counter()
     model.fit(X, U)
@@ -493,11 +506,12 @@ def fit(
         f"in {seconds:.2f} s"
     )
     click.echo(f"constraints found: {model.n_constraints_}")
-    threshold = constraint.tol * constraint.rank_scale_
-    click.echo(
-        f"rank trace (objectives for S = 0, 1, ...; S grows while {constraint.rank_objective!r} "
-        f"rises by at most {threshold:.4g}):"
-    )
+    if method == "iterative":
+        threshold = constraint.tol * constraint.rank_scale_
+        rule = f"S grows while {constraint.rank_objective!r} rises by at most {threshold:.4g}"
+    else:
+        rule = "S is the smallest minimiser of 'combined'"
+    click.echo(f"rank trace (objectives for S = 0, 1, ...; {rule}):")
     names = ("ns", "ts", "combined")
     click.echo("  S  " + "".join(f"{name:>14}" for name in names))
     for s in range(len(constraint.rank_trace_["ns"])):
@@ -521,6 +535,7 @@ def _fit_recording(
     kind: str | None,
     n_basis: int,
     n_constraints: int | None,
+    method: str,
     seed: int,
 ) -> None:
     """``cclearn fit`` in recording mode (see :func:`fit`)."""
@@ -557,7 +572,12 @@ def _fit_recording(
     for line in report.lines():
         click.echo(f"  {line}")
     validation = recordings.validate_surface(
-        recording, kind=kind, n_constraints=n_constraints, n_basis=n_basis, random_state=seed
+        recording,
+        kind=kind,
+        n_constraints=n_constraints,
+        n_basis=n_basis,
+        method=method,
+        random_state=seed,
     )
     found = validation.fit
     click.echo(f"constraints found: {found.n_constraints}")

@@ -740,7 +740,7 @@ class SurfaceFit:
 
     Attributes
     ----------
-    model : ConstraintModel
+    model : ConstraintModel or ClosedFormConstraint
     n_constraints : int
         S.
     rule : str
@@ -771,6 +771,7 @@ def fit_surface(
     n_constraints: int | None = None,
     noise_factor: float = 10.0,
     n_basis: int = 16,
+    method: str = "iterative",
     random_state=0,
 ) -> SurfaceFit:
     """Learn a constraint from b = 0 data: the observed U is all null space.
@@ -803,6 +804,10 @@ def fit_surface(
     noise_factor : float, default=10.0
     n_basis : int, default=16
         For ``kind="state_dependent"``.
+    method : {"iterative", "closed_form"}, default="iterative"
+        :class:`~cclearn.ConstraintModel` (Algorithm 1) or
+        :class:`~cclearn.ClosedFormConstraint` (Armesto et al., whose stationary case is
+        exactly this b = 0 setting); ``tol`` means the same for both.
     random_state : default=0
 
     Returns
@@ -814,12 +819,15 @@ def fit_surface(
     if U.shape[0] != X.shape[0]:
         raise ValueError(f"X and U must have the same rows; got {X.shape[0]} and {U.shape[0]}.")
     check_choice(kind, "kind", ("state_independent", "state_dependent"))
+    check_choice(method, "method", ("iterative", "closed_form"))
+    if method == "closed_form":
+        from .closed_form import ClosedFormConstraint as estimator
+    else:
+        estimator = ConstraintModel
     energy = float(np.sum(U**2))
     direction_energies = np.linalg.eigvalsh(U.T @ U)
     if n_constraints is not None:
-        model = ConstraintModel(
-            kind, n_basis, n_constraints=n_constraints, random_state=random_state
-        )
+        model = estimator(kind, n_basis, n_constraints=n_constraints, random_state=random_state)
         model.fit(X, U)
         return SurfaceFit(
             model, model.n_constraints_, f"S = {n_constraints} given", float("nan"),
@@ -834,7 +842,7 @@ def fit_surface(
     factor = check_nonnegative_float(noise_factor, "noise_factor")
     noise_energy = U.shape[0] * sigma**2
     tol = factor * noise_energy / energy if energy > 0 else 0.0
-    model = ConstraintModel(kind, n_basis, tol=tol, random_state=random_state)
+    model = estimator(kind, n_basis, tol=tol, random_state=random_state)
     model.fit(X, U)
     rule = (
         f"keep a constraint while it raises sum (a.u)^2 by at most {factor:g} x N sigma^2 = "

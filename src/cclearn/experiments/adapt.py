@@ -124,6 +124,11 @@ def _rms(a: NDArray[np.float64], b: NDArray[np.float64]) -> float:
     return float(np.sqrt(np.mean(np.sum((a - b) ** 2, axis=-1))))
 
 
+def _figure_data(values: NDArray[np.float64]) -> list:
+    """Paths kept for the figure, rounded to 1e-6 (they are drawn, not measured)."""
+    return np.round(values, 6).tolist()
+
+
 def toy_trial(
     seed: int,
     *,
@@ -230,9 +235,11 @@ def toy_trial(
         shown = range(min(5, _TOY_STARTS))
         result["paths"] = {
             scenario: {
-                "true": [truth[scenario][0][i].tolist() for i in shown],
+                "true": [_figure_data(truth[scenario][0][i]) for i in shown],
                 **{
-                    variant: [predicted_paths[scenario, variant, "rbf"][i].tolist() for i in shown]
+                    variant: [
+                        _figure_data(predicted_paths[scenario, variant, "rbf"][i]) for i in shown
+                    ]
                     for variant in TOY_VARIANTS
                 },
             }
@@ -345,8 +352,8 @@ def arm_trial(
     if keep_paths:
         result["paths"] = {
             scenario: {
-                "true": truth_r[scenario][0].tolist(),
-                **{v: predicted_r[scenario, v, "rbf"][0].tolist() for v in ARM_VARIANTS},
+                "true": _figure_data(truth_r[scenario][0]),
+                **{v: _figure_data(predicted_r[scenario, v, "rbf"][0]) for v in ARM_VARIANTS},
                 "target": new_targets[0, :2].tolist()
                 if scenario in ("new_task", "both")
                 else targets[0, :2].tolist(),
