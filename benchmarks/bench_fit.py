@@ -1,4 +1,5 @@
-"""Time full ProjectionLearner fits at the sizes of the issue's speed targets.
+"""Time full ProjectionLearner fits at the sizes of the issue's speed targets, the
+closed-form step 2 on the same arm data, and a PolicyLearner fit.
 
 Run on demand:  python benchmarks/bench_fit.py [--repeats 5] [--skip-large]
 
@@ -21,6 +22,8 @@ import numpy as np
 CASES = {
     "toy": "toy system, 150 points, 2-D action, 16 basis functions",
     "arm": "three-link arm, 2,500 points, 3-D action, 100 basis functions",
+    "arm-closed": "the same, step 2 in closed form (method='closed_form')",
+    "policy": "PolicyLearner on the arm's true u_ns, 2,500 points, 100 basis functions",
     "large": "three-link arm, 100,000 points, 3-D action, 100 basis functions",
 }
 
@@ -30,24 +33,36 @@ def _data(case: str, seed: int):
 
     if case == "toy":
         return make_toy(150, "limit_cycle", random_state=seed), 16
-    if case == "arm":
+    if case in ("arm", "arm-closed", "policy"):
         return make_arm("xz", n_trajectories=50, random_state=seed), 100
     return make_arm("xz", n_trajectories=2000, random_state=seed), 100
 
 
 def run_case(case: str, repeats: int) -> dict:
-    from cclearn import ProjectionLearner
+    from cclearn import PolicyLearner, ProjectionLearner
 
     times, found = [], []
     for seed in range(repeats):
         data, n_basis = _data(case, seed)
-        model = ProjectionLearner(n_basis=n_basis, random_state=seed)
+        if case == "policy":
+            model = PolicyLearner(n_basis=n_basis, random_state=seed)
+            start = time.perf_counter()
+            model.fit(data.X, data.U_ns)
+            times.append(time.perf_counter() - start)
+            found.append(-1)  # no constraints: marked "-" in the table
+            continue
+        method = "closed_form" if case == "arm-closed" else "iterative"
+        model = ProjectionLearner(n_basis=n_basis, method=method, random_state=seed)
         start = time.perf_counter()
         model.fit(data.X, data.U)
         times.append(time.perf_counter() - start)
         found.append(model.n_constraints_)
     peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     return {"case": case, "times": times, "n_constraints": found, "peak_mb": peak_mb}
+
+
+def _found(values: list[int]) -> str:
+    return "-" if values and values[0] < 0 else str(sorted(set(values)))
 
 
 def main() -> None:
@@ -77,7 +92,7 @@ def main() -> None:
         t = np.array(row["times"])
         print(
             f"| {CASES[row['case']]} | {len(t)} | {np.median(t):.3f} | {t.min():.3f} | "
-            f"{t.max():.3f} | {sorted(set(row['n_constraints']))} | {row['peak_mb']:.0f} |"
+            f"{t.max():.3f} | {_found(row['n_constraints'])} | {row['peak_mb']:.0f} |"
         )
 
 
