@@ -15,7 +15,13 @@ from sklearn.base import clone
 from sklearn.exceptions import NotFittedError
 from sklearn.utils.estimator_checks import parametrize_with_checks
 
-from cclearn import ConstraintModel, NullSpaceComponent, PolicyLearner, ProjectionLearner
+from cclearn import (
+    ClosedFormConstraint,
+    ConstraintModel,
+    NullSpaceComponent,
+    PolicyLearner,
+    ProjectionLearner,
+)
 from cclearn.systems import make_toy
 
 SINGLE_COLUMN_TARGET = (
@@ -52,7 +58,10 @@ ESTIMATORS = [
     NullSpaceComponent(n_basis=3, n_restarts=1, random_state=0),
     ConstraintModel("state_dependent", n_basis=3, random_state=0),
     ConstraintModel("state_independent", random_state=0),
+    ClosedFormConstraint("state_dependent", n_basis=3, random_state=0),
+    ClosedFormConstraint("state_independent", random_state=0),
     ProjectionLearner(n_basis=3, n_restarts=1, random_state=0),
+    ProjectionLearner(n_basis=3, n_restarts=1, method="closed_form", random_state=0),
 ]
 
 
@@ -98,7 +107,7 @@ def data():
 
 def _fit(estimator, data, X=None, U=None):
     X = data.X if X is None else X
-    if isinstance(estimator, ConstraintModel):
+    if isinstance(estimator, (ConstraintModel, ClosedFormConstraint)):
         return estimator.fit(X, data.U_ns if U is None else U, data.U_ts)
     return estimator.fit(X, data.U if U is None else U)
 
