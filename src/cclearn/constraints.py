@@ -35,14 +35,12 @@ from ._directions import (
     orthogonalise,
 )
 from ._optimize import StructuredResiduals, minimise, single_threaded_blas
+from ._step2 import call_jacobian, check_common_params, check_components
 from ._validation import (
-    check_actions,
     check_choice,
     check_matrix,
     check_nonnegative_float,
     check_positive_int,
-    check_same_rows,
-    check_stack,
     make_rng,
 )
 from .basis import RadialBasis
@@ -181,44 +179,15 @@ class ConstraintModel(ActionEstimator):
 
     # ----------------------------------------------------------------- validation
     def _check_params(self) -> None:
-        check_choice(self.kind, "kind", KINDS)
+        check_common_params(self, KINDS)
         check_choice(self.objective, "objective", OBJECTIVES)
         check_choice(self.rank_objective, "rank_objective", OBJECTIVES)
-        check_positive_int(self.n_basis, "n_basis")
-        check_nonnegative_float(self.tol, "tol")
         check_nonnegative_float(self.n_restarts, "n_restarts")
         check_positive_int(self.screen_iter, "screen_iter")
         check_positive_int(self.max_iter, "max_iter")
-        if check_nonnegative_float(self.width_scale, "width_scale") == 0:
-            raise ValueError("width_scale must be positive; got 0.")
-        if self.n_constraints is not None and (
-            isinstance(self.n_constraints, bool)
-            or not isinstance(self.n_constraints, (int, np.integer))
-            or self.n_constraints < 0
-        ):
-            raise ValueError(
-                "n_constraints must be None or a non-negative integer; "
-                f"got {self.n_constraints!r}."
-            )
-        if self.kind == "selection":
-            if not callable(self.jacobian):
-                raise ValueError(
-                    "kind='selection' needs jacobian=f, a callable mapping states of shape "
-                    "(n, n_state) to Jacobians of shape (n, n_task, n_action); "
-                    f"got {self.jacobian!r}."
-                )
-        elif self.jacobian is not None:
-            raise ValueError(
-                f"jacobian is used only with kind='selection'; got kind={self.kind!r}. "
-                "Drop the jacobian or choose kind='selection'."
-            )
 
     def _jacobians(self, X: NDArray[np.float64], n_action: int, n_task: int | None):
-        try:
-            raw = self.jacobian(X.copy())
-        except Exception as exc:  # the user's callable: report what it raised
-            raise ValueError(f"jacobian(X) raised {type(exc).__name__}: {exc}") from exc
-        return check_stack(raw, "jacobian(X)", (X.shape[0], n_task, n_action))
+        return call_jacobian(self.jacobian, X, n_action, n_task)
 
     # ------------------------------------------------------------------ fitting
     def fit(self, X: ArrayLike, U_ns: ArrayLike, U_ts: ArrayLike | None = None) -> ConstraintModel:
@@ -238,30 +207,12 @@ class ConstraintModel(ActionEstimator):
         self
         """
         self._check_params()
-        X = check_matrix(X, "X")
-        if U_ns is None:
-            check_actions(U_ns, "U_ns")  # raises: U_ns is required
-        U_ns = check_matrix(U_ns, "U_ns")  # all-zero U_ns is reported as fully constrained below
-        if U_ns.shape[1] < 2:
-            raise ValueError(
-                f"U_ns must have at least 2 columns (action dimensions); got shape {U_ns.shape}."
-            )
+        X, U_ns, U_ts, energy_ns, energy_ts = check_components(X, U_ns, U_ts)
         n_action = U_ns.shape[1]
-        if U_ts is not None:
-            U_ts = check_matrix(U_ts, "U_ts", n_columns=n_action)
-            check_same_rows(X=X, U_ns=U_ns, U_ts=U_ts)
-        else:
-            check_same_rows(X=X, U_ns=U_ns)
+        if U_ts is None:
             for name in ("objective", "rank_objective"):
                 if getattr(self, name) == "ts":
                     raise ValueError(f"{name}='ts' needs U_ts; got U_ts=None.")
-        energy_ns = float(np.sum(U_ns**2))
-        energy_ts = float(np.sum(U_ts**2)) if U_ts is not None else 0.0
-        if energy_ns <= 1e-20 * max(energy_ns + energy_ts, 1e-300):
-            raise ValueError(
-                "U_ns is numerically zero everywhere: the data look fully constrained "
-                "(S = n_action), which leaves no null space to learn from."
-            )
         n_samples = X.shape[0]
         rng = make_rng(self.random_state)
 

@@ -1,0 +1,108 @@
+"""Checks shared by the two step-2 estimators, :class:`~cclearn.ConstraintModel` and
+:class:`~cclearn.ClosedFormConstraint`: the parameters they have in common, the call of the
+user's Jacobian function, and the (X, ũ_ns, ũ_ts) they are fitted on."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ._validation import (
+    check_actions,
+    check_choice,
+    check_matrix,
+    check_nonnegative_float,
+    check_positive_int,
+    check_same_rows,
+    check_stack,
+)
+
+__all__ = ["call_jacobian", "check_common_params", "check_components"]
+
+
+def check_common_params(estimator, kinds: Sequence[str]) -> None:
+    """Check ``kind``, ``n_basis``, ``tol``, ``width_scale``, ``n_constraints`` and that a
+    ``jacobian`` is given exactly when ``kind="selection"``."""
+    check_choice(estimator.kind, "kind", kinds)
+    check_positive_int(estimator.n_basis, "n_basis")
+    check_nonnegative_float(estimator.tol, "tol")
+    if check_nonnegative_float(estimator.width_scale, "width_scale") == 0:
+        raise ValueError("width_scale must be positive; got 0.")
+    n_constraints = estimator.n_constraints
+    if n_constraints is not None and (
+        isinstance(n_constraints, bool)
+        or not isinstance(n_constraints, (int, np.integer))
+        or n_constraints < 0
+    ):
+        raise ValueError(
+            f"n_constraints must be None or a non-negative integer; got {n_constraints!r}."
+        )
+    if estimator.kind == "selection":
+        if not callable(estimator.jacobian):
+            raise ValueError(
+                "kind='selection' needs jacobian=f, a callable mapping states of shape "
+                "(n, n_state) to Jacobians of shape (n, n_task, n_action); "
+                f"got {estimator.jacobian!r}."
+            )
+    elif estimator.jacobian is not None:
+        raise ValueError(
+            f"jacobian is used only with kind='selection'; got kind={estimator.kind!r}. "
+            "Drop the jacobian or choose kind='selection'."
+        )
+
+
+def call_jacobian(
+    jacobian: Callable[[NDArray[np.float64]], ArrayLike],
+    X: NDArray[np.float64],
+    n_action: int,
+    n_task: int | None,
+) -> NDArray[np.float64]:
+    """J(X) of shape (n, n_task, n_action), checked; the callable gets a copy of X."""
+    try:
+        raw = jacobian(X.copy())
+    except Exception as exc:  # the user's callable: report what it raised
+        raise ValueError(f"jacobian(X) raised {type(exc).__name__}: {exc}") from exc
+    return check_stack(raw, "jacobian(X)", (X.shape[0], n_task, n_action))
+
+
+def check_components(
+    X: ArrayLike, U_ns: ArrayLike, U_ts: ArrayLike | None
+) -> tuple[NDArray, NDArray, NDArray | None, float, float]:
+    """Validate the data of a step-2 fit.
+
+    Returns
+    -------
+    X, U_ns, U_ts : ndarray
+        Checked float64 copies (U_ts None if not given).
+    energy_ns, energy_ts : float
+        Σ‖ũ_ns‖² and Σ‖ũ_ts‖² (0 without U_ts).
+
+    Raises
+    ------
+    ValueError
+        On missing or malformed arrays, fewer than 2 action columns, mismatched rows, or
+        an all-zero U_ns (no null space to learn from).
+    """
+    X = check_matrix(X, "X")
+    if U_ns is None:
+        check_actions(U_ns, "U_ns")  # raises: U_ns is required
+    U_ns = check_matrix(U_ns, "U_ns")  # all-zero U_ns is reported as fully constrained below
+    if U_ns.shape[1] < 2:
+        raise ValueError(
+            f"U_ns must have at least 2 columns (action dimensions); got shape {U_ns.shape}."
+        )
+    if U_ts is not None:
+        U_ts = check_matrix(U_ts, "U_ts", n_columns=U_ns.shape[1])
+        check_same_rows(X=X, U_ns=U_ns, U_ts=U_ts)
+    else:
+        check_same_rows(X=X, U_ns=U_ns)
+    energy_ns = float(np.sum(U_ns**2))
+    energy_ts = float(np.sum(U_ts**2)) if U_ts is not None else 0.0
+    if energy_ns <= 1e-20 * max(energy_ns + energy_ts, 1e-300):
+        raise ValueError(
+            "U_ns is numerically zero everywhere: the data look fully constrained "
+            "(S = n_action), which leaves no null space to learn from."
+        )
+    return X, U_ns, U_ts, energy_ns, energy_ts
