@@ -207,6 +207,23 @@ def test_glitches_are_found_counted_and_repaired(tmp_path):
     assert np.linalg.norm(rec.U, axis=1).max() < 1.0
 
 
+@pytest.mark.parametrize("z_noise", [0.0, 5e-4])
+def test_smooth_motion_with_noise_in_one_axis_has_no_glitches(tmp_path, z_noise):
+    # x and y noise-free and smooth: a robust scale pooled over the entries of the
+    # residuals is ~0 here, which once made every sample a "spike"
+    t = np.arange(3000) * 0.02
+    noise = z_noise * np.random.default_rng(0).standard_normal(t.size)
+    P = np.c_[0.1 * np.cos(3 * t), 0.1 * np.sin(3 * t), noise]
+    write_recording(tmp_path / "clean.csv", t, P, ns=False)
+    rec = recordings.load_recording(tmp_path / "clean.csv")
+    assert rec.report.touched == 0, rec.report.lines()
+    assert rec.X.shape[0] == t.size
+    # the spike test still fires on such data
+    P[1500] += [0.05, 0.0, 0.0]
+    write_recording(tmp_path / "spike.csv", t, P, ns=False)
+    assert recordings.load_recording(tmp_path / "spike.csv").report.spike == 1
+
+
 def test_a_step_splits_the_trajectory(tmp_path):
     t, P = surface_recording(n=600)
     P[300:] += [0.3, 0.0, 0.0]  # the sensor is moved: no return

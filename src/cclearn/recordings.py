@@ -20,9 +20,9 @@ Loading (:func:`load_recording`) does, per file and trajectory:
    A jump (see 5) after which −p continues the path smoothly toggles the sign; samples
    on the minority side are negated back;
 5. drop isolated jumps ("spike"): increments are compared with the median of their
-   neighbours (window of 7); a residual more than ``jump_threshold`` (default 30) robust
-   standard deviations (1.4826 × median absolute residual, pooled over coordinates) is a
-   jump. A jump followed by another within ``max_spike`` samples (or near an end of the
+   neighbours (window of 7); a residual longer than ``jump_threshold`` (default 30) robust
+   scales is a jump, the scale being the median residual length over √d (at least 1 % of
+   a typical step, so that noise-free smooth motion has no jumps). A jump followed by another within ``max_spike`` samples (or near an end of the
    trajectory) encloses a spike, whose samples are dropped; a jump with no return is a
    step, and the trajectory is split there ("step");
 6. estimate velocities with :func:`estimate_velocity`; trajectories with too few samples
@@ -75,7 +75,7 @@ __all__ = [
 #: Seconds per unit of the time column.
 TIME_UNITS = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "ns": 1e-9}
 _NEIGHBOURS = 3  # increments on each side for the local median of the jump test
-_MAD_TO_SD = 1.4826  # median absolute deviation → standard deviation (Gaussian)
+_MIN_SCALE = 0.01  # floor of the jump test's noise scale, as a share of a typical step
 
 
 # ----------------------------------------------------------------------- report
@@ -394,10 +394,15 @@ def _jumps(P: NDArray[np.float64], threshold: float):
     """Jump test on increments: (is_jump (n−1,), preceding median increment, σ)."""
     D = np.diff(P, axis=0)
     residual = D - _local_median(D, before_only=False)
-    sigma = _MAD_TO_SD * float(np.median(np.abs(residual)))
+    size = np.linalg.norm(residual, axis=1)
+    # robust scale per coordinate from the residual *lengths*: a median over all entries
+    # is ~0 when one coordinate is noise-free and smooth (and every sample then "jumps")
+    sigma = float(np.median(size)) / np.sqrt(P.shape[1])
     typical = float(np.median(np.linalg.norm(D, axis=1)))
-    sigma = max(sigma, 1e-9 * typical, 1e-300)
-    z = np.linalg.norm(residual, axis=1) / sigma
+    # noise-free data: smooth motion leaves residuals of a fraction of a step where the
+    # local median is not the centre value; a jump must exceed ~30 % of a typical step
+    sigma = max(sigma, _MIN_SCALE * typical, 1e-300)
+    z = size / sigma
     return z > threshold, _local_median(D, before_only=True), sigma
 
 
@@ -501,8 +506,8 @@ def load_recording(
     jump_threshold : float, default=30.0
         Robust z-score above which an increment is a jump. Hand motion is heavy-tailed
         in these residuals (on the surface recording in the data folder the largest
-        normal ones reach about 22 robust standard deviations, while its glitches exceed
-        900), hence a threshold well above a Gaussian's 5–8.
+        normal ones reach about 16 robust scales, while its glitches exceed 600), hence a
+        threshold well above a Gaussian's 5–8.
     max_spike : int, default=5
         Longest run of samples dropped as one spike.
     repair_sign_flips : bool, default=True
