@@ -22,9 +22,10 @@ Loading (:func:`load_recording`) does, per file and trajectory:
 5. drop isolated jumps ("spike"): increments are compared with the median of their
    neighbours (window of 7); a residual longer than ``jump_threshold`` (default 30) robust
    scales is a jump, the scale being the median residual length over √d (at least 1 % of
-   a typical step, so that noise-free smooth motion has no jumps). A jump followed by another within ``max_spike`` samples (or near an end of the
-   trajectory) encloses a spike, whose samples are dropped; a jump with no return is a
-   step, and the trajectory is split there ("step");
+   a typical step, so that noise-free smooth motion has no jumps). A jump followed by
+   another within ``max_spike`` samples (or near an end of the trajectory) encloses a
+   spike, whose samples are dropped; a jump with no return is a step, and the trajectory
+   is split there ("step");
 6. estimate velocities with :func:`estimate_velocity`; trajectories with too few samples
    to differentiate are dropped ("too short");
 7. drop stationary samples ("stationary"): speed below ``stationary`` times the speed
