@@ -19,7 +19,7 @@ from ._validation import (
     check_stack,
 )
 
-__all__ = ["call_jacobian", "check_common_params", "check_components"]
+__all__ = ["ConstraintPredictions", "call_jacobian", "check_common_params", "check_components"]
 
 
 def check_common_params(estimator, kinds: Sequence[str]) -> None:
@@ -106,3 +106,48 @@ def check_components(
             "(S = n_action), which leaves no null space to learn from."
         )
     return X, U_ns, U_ts, energy_ns, energy_ts
+
+
+class ConstraintPredictions:
+    """``predict_constraint`` and ``predict_projection`` of a fitted step-2 estimator.
+
+    The estimator provides ``_rows(X)``, orthonormal constraint rows at each state of shape
+    (n, S, n_action) (checking that it is fitted and that X is valid), and, for
+    ``kind="selection"``, ``selection_`` (Λ) and ``_jacobians``.
+    """
+
+    def predict_constraint(self, X: ArrayLike) -> NDArray[np.float64]:
+        """Predict the constraint matrix Ã(x).
+
+        Parameters
+        ----------
+        X : array-like of shape (n_samples, n_state)
+
+        Returns
+        -------
+        ndarray of shape (n_samples, S, n_action)
+            Orthonormal rows for the ``state_*`` kinds; Λ J(x) for ``"selection"``.
+            Ã is defined only up to its row space: compare projections, not raw rows.
+        """
+        if getattr(self, "kind", None) == "selection" and hasattr(self, "n_constraints_"):
+            X = check_matrix(X, "X", n_columns=self.n_features_in_)
+            if self.n_constraints_ == 0:
+                return np.zeros((X.shape[0], 0, self.n_action_))
+            jacobians = self._jacobians(X, self.n_action_, self.n_task_)
+            return np.einsum("st,ntq->nsq", self.selection_, jacobians)
+        return self._rows(X)
+
+    def predict_projection(self, X: ArrayLike) -> NDArray[np.float64]:
+        """Predict the null-space projection Ñ(x) = I − Ã⁺Ã.
+
+        Parameters
+        ----------
+        X : array-like of shape (n_samples, n_state)
+
+        Returns
+        -------
+        ndarray of shape (n_samples, n_action, n_action)
+            Symmetric, idempotent, of rank n_action − S.
+        """
+        rows = self._rows(X)
+        return np.eye(self.n_action_) - np.einsum("nsq,nsr->nqr", rows, rows)

@@ -225,9 +225,11 @@ def _convert(
 ) -> NDArray[np.float64]:
     """Convert one chunk of cells; on failure, find the first bad cell for the message."""
     try:
-        return np.array(cells, dtype=np.float64).reshape(len(cells), len(columns))
+        values = np.array(cells, dtype=np.float64)
     except ValueError:
-        pass
+        values = None  # some cell is not a number: found below, for the message
+    if values is not None:
+        return values.reshape(len(cells), len(columns))
     out = np.empty((len(cells), len(columns)))
     for r, (row, line) in enumerate(zip(cells, lines, strict=True)):
         for c, (name, cell) in enumerate(zip(columns, row, strict=True)):

@@ -89,7 +89,12 @@ from sklearn.utils.validation import check_is_fitted
 
 from ._base import ActionEstimator
 from ._optimize import single_threaded_blas
-from ._step2 import call_jacobian, check_common_params, check_components
+from ._step2 import (
+    ConstraintPredictions,
+    call_jacobian,
+    check_common_params,
+    check_components,
+)
 from ._validation import (
     check_matrix,
     check_nonnegative_float,
@@ -107,7 +112,7 @@ _TIE = 1e-12
 _FILL_WEIGHT = 1e-3
 
 
-class ClosedFormConstraint(ActionEstimator):
+class ClosedFormConstraint(ConstraintPredictions, ActionEstimator):
     """Learn Ã(x) = W Φ(x) and Ñ(x) = I − Ã⁺Ã by eigen-decompositions (no iterations).
 
     The closed-form alternative of Armesto et al. (2018) to :class:`ConstraintModel`, with
@@ -390,42 +395,6 @@ class ClosedFormConstraint(ActionEstimator):
         regressors = self._regressors(X)
         with single_threaded_blas():
             return self._nested_rows(regressors, self.n_constraints_)
-
-    def predict_constraint(self, X: ArrayLike) -> NDArray[np.float64]:
-        """Predict the constraint matrix Ã(x).
-
-        Parameters
-        ----------
-        X : array-like of shape (n_samples, n_state)
-
-        Returns
-        -------
-        ndarray of shape (n_samples, S, n_action)
-            Orthonormal rows for the ``state_*`` kinds; Λ J(x) for ``"selection"``.
-            Ã is defined only up to its row space: compare projections, not raw rows.
-        """
-        if getattr(self, "kind", None) == "selection" and hasattr(self, "n_constraints_"):
-            X = check_matrix(X, "X", n_columns=self.n_features_in_)
-            if self.n_constraints_ == 0:
-                return np.zeros((X.shape[0], 0, self.n_action_))
-            jacobians = self._jacobians(X, self.n_action_, self.n_task_)
-            return np.einsum("st,ntq->nsq", self.selection_, jacobians)
-        return self._rows(X)
-
-    def predict_projection(self, X: ArrayLike) -> NDArray[np.float64]:
-        """Predict the null-space projection Ñ(x) = I − Ã⁺Ã.
-
-        Parameters
-        ----------
-        X : array-like of shape (n_samples, n_state)
-
-        Returns
-        -------
-        ndarray of shape (n_samples, n_action, n_action)
-            Symmetric, idempotent, of rank n_action − S.
-        """
-        rows = self._rows(X)
-        return np.eye(self.n_action_) - np.einsum("nsq,nsr->nqr", rows, rows)
 
     # -------------------------------------------------------------- persistence
     def _persist_state(self, prefix: str, arrays: dict) -> dict:

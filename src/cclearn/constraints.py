@@ -35,7 +35,12 @@ from ._directions import (
     orthogonalise,
 )
 from ._optimize import StructuredResiduals, minimise, single_threaded_blas
-from ._step2 import call_jacobian, check_common_params, check_components
+from ._step2 import (
+    ConstraintPredictions,
+    call_jacobian,
+    check_common_params,
+    check_components,
+)
 from ._validation import (
     check_choice,
     check_matrix,
@@ -70,7 +75,7 @@ def _free_directions(projection: NDArray[np.float64], k: int) -> NDArray[np.floa
     return vectors[:, ::-1][:, :k]
 
 
-class ConstraintModel(ActionEstimator):
+class ConstraintModel(ConstraintPredictions, ActionEstimator):
     """Learn Ã(x) and Ñ(x) = I − Ã⁺Ã one constraint vector at a time (Algorithm 1).
 
     Parameters
@@ -397,7 +402,7 @@ class ConstraintModel(ActionEstimator):
         return [free[:, i] for i in range(free.shape[1])] + [free @ r for r in random]
 
     # --------------------------------------------------------------- prediction
-    def _orthonormal_rows(self, X: ArrayLike) -> NDArray[np.float64]:
+    def _rows(self, X: ArrayLike) -> NDArray[np.float64]:
         """Orthonormal constraint vectors α̂_1 … α̂_S at each state, shape (n, S, Q)."""
         check_is_fitted(self, "n_constraints_")
         X = check_matrix(X, "X", n_columns=self.n_features_in_)
@@ -418,39 +423,3 @@ class ConstraintModel(ActionEstimator):
             alpha = _charted_direction(theta, self.frames_[s], previous, False).alpha
             previous = np.concatenate([previous, alpha[:, None, :]], axis=1)
         return previous
-
-    def predict_constraint(self, X: ArrayLike) -> NDArray[np.float64]:
-        """Predict the constraint matrix Ã(x).
-
-        Parameters
-        ----------
-        X : array-like of shape (n_samples, n_state)
-
-        Returns
-        -------
-        ndarray of shape (n_samples, S, n_action)
-            Orthonormal rows α̂_s(x) for the ``state_*`` kinds; Λ J(x) for ``"selection"``.
-            Ã is defined only up to its row space: compare projections, not raw rows.
-        """
-        if getattr(self, "kind", None) == "selection" and hasattr(self, "n_constraints_"):
-            X = check_matrix(X, "X", n_columns=self.n_features_in_)
-            if self.n_constraints_ == 0:
-                return np.zeros((X.shape[0], 0, self.n_action_))
-            jacobians = self._jacobians(X, self.n_action_, self.n_task_)
-            return np.einsum("st,ntq->nsq", self.selection_, jacobians)
-        return self._orthonormal_rows(X)
-
-    def predict_projection(self, X: ArrayLike) -> NDArray[np.float64]:
-        """Predict the null-space projection Ñ(x) = I − Ã⁺Ã.
-
-        Parameters
-        ----------
-        X : array-like of shape (n_samples, n_state)
-
-        Returns
-        -------
-        ndarray of shape (n_samples, n_action, n_action)
-            Symmetric, idempotent, of rank n_action − S.
-        """
-        rows = self._orthonormal_rows(X)
-        return np.eye(self.n_action_) - np.einsum("nsq,nsr->nqr", rows, rows)

@@ -52,6 +52,8 @@ learning policies from variable constraint data", Autonomous Robots 27 (2009).
 
 from __future__ import annotations
 
+import contextlib
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.distance import cdist
@@ -124,10 +126,9 @@ def _ridge_solve(
     rhs = scaled.T @ targets
     if ridge > 0:
         gram[np.diag_indices_from(gram)] += ridge
-        try:
+        # ridge > 0 makes gram definite; lstsq below only if rounding says otherwise
+        with contextlib.suppress(np.linalg.LinAlgError):
             return np.linalg.solve(gram, rhs)
-        except np.linalg.LinAlgError:  # pragma: no cover - ridge > 0 makes gram definite
-            pass
     return np.linalg.lstsq(gram, rhs, rcond=None)[0]
 
 
