@@ -27,7 +27,9 @@ Tasks are given to :func:`cclearn.simulate.simulate` as the velocity v = α̂ b.
 start at 20 test states and run 100 steps of dt = 0.05.
 
 Three-link arm (§4.3), per trial: a ``kind="selection"`` ProjectionLearner on 50 "xz"
-trajectories, π̃ on its ũ_ns; new constraint "xtheta"; new target r′ = (−1, 2) in (x, z)
+trajectories, π̃ on its ũ_ns (``single``), or on the ũ_ns of those and of 50 "ztheta"
+trajectories, each learnt by its own ProjectionLearner (``pooled``); new constraint "xtheta"
+(in neither); new target r′ = (−1, 2) in (x, z)
 (r′ = −1 in x for "xtheta", the trajectory's own orientation target kept); rolled out with
 :func:`cclearn.systems.rollout` from 5 test start states for 50 steps. The ``oracle``
 variant fits π̃ to the true u_ns, showing what the state-dependent constraint alone
@@ -71,6 +73,7 @@ from ._common import (
 
 __all__ = [
     "ARM_NEW_CONSTRAINT",
+    "ARM_POOLED_CONSTRAINT",
     "ARM_NEW_TARGET",
     "MODELS",
     "NAME",
@@ -94,12 +97,18 @@ SCENARIOS = {
 MODELS = ("rbf", "local_linear")
 TOY_POLICIES = {"limit_cycle": limit_cycle_policy, "linear": linear_policy}
 TOY_VARIANTS = {"single": "one angle", "pooled": "3 angles pooled"}
-ARM_VARIANTS = {"single": "xz, learnt ũ_ns", "oracle": "xz, true u_ns"}
+ARM_VARIANTS = {
+    "single": "xz, learnt ũ_ns",
+    "pooled": "xz + ztheta pooled, learnt ũ_ns",
+    "oracle": "xz, true u_ns",
+}
 #: New task of the toy system, b′ = NEW_TASK_GAIN (NEW_TASK_TARGET − α̂·x).
 NEW_TASK_GAIN = 1.0
 NEW_TASK_TARGET = 0.5
 ARM_CONSTRAINT = "xz"
 ARM_NEW_CONSTRAINT = "xtheta"
+#: Second constraint of the arm's pooled variant (the new constraint stays unseen).
+ARM_POOLED_CONSTRAINT = "ztheta"
 #: r′ in (x, z), as in the paper's Fig. 7.
 ARM_NEW_TARGET = (-1.0, 2.0)
 _POOLED_ANGLES = 3
@@ -280,19 +289,31 @@ def arm_trial(
         (x, z), m); ``recorded_error``: largest joint-angle difference between the
         ground-truth ``reproduce`` rollout and the recorded test trajectories (~1e-15).
     """
-    train_seed, test_seed, model_seed, policy_seed = split_seed(seed, 4)
+    # seeds 0-3 as before the pooled variant was added (SeedSequence states are prefixes)
+    train_seed, test_seed, model_seed, policy_seed, pool_seed, pool_model_seed = split_seed(
+        seed, 6
+    )
     arm = ThreeLinkArm()
     train = make_arm(ARM_CONSTRAINT, n_trajectories, random_state=train_seed, arm=arm)
     test = make_arm(ARM_CONSTRAINT, n_trajectories, random_state=test_seed, arm=arm)
-    learner = ProjectionLearner(
-        kind="selection", n_basis=n_basis, jacobian=arm.jacobian, random_state=model_seed
-    ).fit(train.X, train.U)
-    training = {"single": learner.predict_null_space(train.X), "oracle": train.U_ns}
+    other = make_arm(ARM_POOLED_CONSTRAINT, n_trajectories, random_state=pool_seed, arm=arm)
+
+    def learn(data, model_seed):
+        return ProjectionLearner(
+            kind="selection", n_basis=n_basis, jacobian=arm.jacobian, random_state=model_seed
+        ).fit(data.X, data.U)
+
+    learner = learn(train, model_seed)
+    U_ns = learner.predict_null_space(train.X)
+    U_ns_other = learn(other, pool_model_seed).predict_null_space(other.X)
+    training = {
+        "single": (train.X, U_ns),
+        "pooled": (np.vstack([train.X, other.X]), np.vstack([U_ns, U_ns_other])),
+        "oracle": (train.X, train.U_ns),
+    }
     policies = {
-        (variant, model): PolicyLearner(model, policy_basis, random_state=policy_seed).fit(
-            train.X, U_ns
-        )
-        for variant, U_ns in training.items()
+        (variant, model): PolicyLearner(model, policy_basis, random_state=policy_seed).fit(X, U)
+        for variant, (X, U) in training.items()
         for model in MODELS
     }
     q0 = test.info["start_states"][:_ARM_STARTS]
@@ -540,7 +561,9 @@ def format_markdown(summary: dict[str, Any]) -> str:
         "matches Nπ (small NCPE) but not π (large NUPE) and does not carry over to a new "
         "constraint; pooling data under several constraints identifies it. The arm's "
         "state-dependent constraint identifies π in principle (the oracle on the true u_ns), "
-        "but so weakly that errors in the learnt ũ_ns swamp it.\n"
+        "but so weakly that errors in the learnt ũ_ns swamp it; pooling the ũ_ns learnt under "
+        "a second constraint helps the transfer to the unseen one without making π̃ "
+        "accurate.\n"
         f"\nRun time {summary['seconds']:.1f} s.\n"
     )
     return "".join(lines)
