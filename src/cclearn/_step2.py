@@ -19,7 +19,16 @@ from ._validation import (
     check_stack,
 )
 
-__all__ = ["ConstraintPredictions", "call_jacobian", "check_common_params", "check_components"]
+__all__ = [
+    "KINDS",
+    "ConstraintPredictions",
+    "call_jacobian",
+    "check_common_params",
+    "check_components",
+]
+
+#: Constraint models shared by both step-2 estimators.
+KINDS = ("state_dependent", "state_independent", "selection")
 
 
 def check_common_params(estimator, kinds: Sequence[str]) -> None:

@@ -463,11 +463,7 @@ def fit(
         "--figure": figure_path,
     }
     if positions is not None or velocity_from_positions:
-        _fit_recording(
-            data, states, actions, positions, time_column, velocity_from_positions, time_unit,
-            trajectory_column, figure_path, model_path, kind, n_basis, n_constraints, method,
-            seed,
-        )  # fmt: skip
+        _fit_recording(**click.get_current_context().params)
         return
     given = [name for name, value in recording_options.items() if value is not None]
     if given:
@@ -522,22 +518,9 @@ def fit(
 
 
 def _fit_recording(
-    data: tuple[Path, ...],
-    states: list[str] | None,
-    actions: list[str] | None,
-    positions: list[str] | None,
-    time_column: str | None,
-    velocity_from_positions: bool,
-    time_unit: str | None,
-    trajectory_column: str | None,
-    figure_path: Path | None,
-    model_path: Path,
-    kind: str | None,
-    n_basis: int,
-    n_constraints: int | None,
-    method: str,
-    seed: int,
-) -> None:
+    *, data, states, actions, positions, time_column, velocity_from_positions, time_unit,
+    trajectory_column, figure_path, model_path, kind, n_basis, n_constraints, method, seed,
+) -> None:  # fmt: skip
     """``cclearn fit`` in recording mode (see :func:`fit`)."""
     from . import recordings
 

@@ -90,6 +90,7 @@ from sklearn.utils.validation import check_is_fitted
 from ._base import ActionEstimator
 from ._optimize import single_threaded_blas
 from ._step2 import (
+    KINDS,
     ConstraintPredictions,
     call_jacobian,
     check_common_params,
@@ -104,7 +105,8 @@ from .basis import RadialBasis
 
 __all__ = ["ClosedFormConstraint", "CLOSED_FORM_KINDS"]
 
-CLOSED_FORM_KINDS = ("state_dependent", "state_independent", "selection")
+#: The same constraint models as :class:`~cclearn.ConstraintModel`.
+CLOSED_FORM_KINDS = KINDS
 
 # Energies equal to within this fraction of the total count as ties when S is chosen.
 _TIE = 1e-12

@@ -36,6 +36,7 @@ from ._directions import (
 )
 from ._optimize import StructuredResiduals, minimise, single_threaded_blas
 from ._step2 import (
+    KINDS,
     ConstraintPredictions,
     call_jacobian,
     check_common_params,
@@ -54,8 +55,6 @@ from .null_space import _screening_subset
 from .objectives import OBJECTIVES, objective_terms, vector_residuals
 
 __all__ = ["ConstraintModel", "KINDS"]
-
-KINDS = ("state_dependent", "state_independent", "selection")
 
 
 def _charted_direction(theta, chart, previous, derivative: bool) -> Direction:

@@ -115,6 +115,12 @@ def nnce(U_ns: ArrayLike, U_ns_pred: ArrayLike, U: ArrayLike) -> float:
     return float(error / (n * total_variance(_columns(U, U_ns.shape[1]))))
 
 
+def _policies(Pi_true: ArrayLike, Pi_pred: ArrayLike) -> tuple[NDArray, NDArray, int]:
+    Pi_true = check_matrix(Pi_true, "Pi_true", min_rows=2)
+    Pi_pred = check_matrix(Pi_pred, "Pi_pred", n_columns=Pi_true.shape[1])
+    return Pi_true, Pi_pred, check_same_rows(Pi_true=Pi_true, Pi_pred=Pi_pred)
+
+
 def nupe(Pi_true: ArrayLike, Pi_pred: ArrayLike) -> float:
     """Normalised unconstrained policy error (1 / N σ²_π) Σ_n ‖π_n − π̃_n‖².
 
@@ -131,9 +137,7 @@ def nupe(Pi_true: ArrayLike, Pi_pred: ArrayLike) -> float:
     -------
     float
     """
-    Pi_true = check_matrix(Pi_true, "Pi_true", min_rows=2)
-    Pi_pred = check_matrix(Pi_pred, "Pi_pred", n_columns=Pi_true.shape[1])
-    n = check_same_rows(Pi_true=Pi_true, Pi_pred=Pi_pred)
+    Pi_true, Pi_pred, n = _policies(Pi_true, Pi_pred)
     return float(np.sum((Pi_true - Pi_pred) ** 2) / (n * total_variance(Pi_true)))
 
 
@@ -154,9 +158,7 @@ def ncpe(N_true: ArrayLike, Pi_true: ArrayLike, Pi_pred: ArrayLike) -> float:
     -------
     float
     """
-    Pi_true = check_matrix(Pi_true, "Pi_true", min_rows=2)
-    Pi_pred = check_matrix(Pi_pred, "Pi_pred", n_columns=Pi_true.shape[1])
-    n = check_same_rows(Pi_true=Pi_true, Pi_pred=Pi_pred)
+    Pi_true, Pi_pred, n = _policies(Pi_true, Pi_pred)
     N_true = _projections(N_true, "N_true", n, Pi_true.shape[1])
     difference = np.einsum("nij,nj->ni", N_true, Pi_true - Pi_pred)
     return float(np.sum(difference**2) / (n * total_variance(Pi_true)))

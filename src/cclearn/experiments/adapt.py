@@ -133,6 +133,16 @@ def _rms(a: NDArray[np.float64], b: NDArray[np.float64]) -> float:
     return float(np.sqrt(np.mean(np.sum((a - b) ** 2, axis=-1))))
 
 
+def _policy_errors(policy: PolicyLearner, test, N_new: NDArray[np.float64]) -> dict[str, float]:
+    """NUPE, NCPE under the test data's constraint and NCPE′ under the new one."""
+    Pi_pred = policy.predict(test.X)
+    return {
+        "nupe": metrics.nupe(test.Pi, Pi_pred),
+        "ncpe": metrics.ncpe(test.N, test.Pi, Pi_pred),
+        "ncpe_new": metrics.ncpe(N_new, test.Pi, Pi_pred),
+    }
+
+
 def _figure_data(values: NDArray[np.float64]) -> list:
     """Paths kept for the figure, rounded to 1e-6 (they are drawn, not measured)."""
     return np.round(values, 6).tolist()
@@ -221,12 +231,7 @@ def toy_trial(
     errors: dict[str, dict[str, dict[str, float]]] = {}
     predicted_paths: dict[tuple[str, str, str], NDArray[np.float64]] = {}
     for (variant, model), learnt in policies.items():
-        Pi_pred = learnt.predict(test.X)
-        entry = {
-            "nupe": metrics.nupe(test.Pi, Pi_pred),
-            "ncpe": metrics.ncpe(test.N, test.Pi, Pi_pred),
-            "ncpe_new": metrics.ncpe(N_new_test, test.Pi, Pi_pred),
-        }
+        entry = _policy_errors(learnt, test, N_new_test)
         for scenario, (_, N, task) in settings.items():
             path, _ = run(N, task, learnt.predict)
             entry[f"rms_{scenario}"] = _rms(path, truth[scenario][0])
@@ -351,12 +356,7 @@ def arm_trial(
     errors: dict[str, dict[str, dict[str, float]]] = {}
     predicted_r: dict[tuple[str, str, str], NDArray[np.float64]] = {}
     for (variant, model), learnt in policies.items():
-        Pi_pred = learnt.predict(test.X)
-        entry = {
-            "nupe": metrics.nupe(test.Pi, Pi_pred),
-            "ncpe": metrics.ncpe(test.N, test.Pi, Pi_pred),
-            "ncpe_new": metrics.ncpe(N_new_test, test.Pi, Pi_pred),
-        }
+        entry = _policy_errors(learnt, test, N_new_test)
         for scenario, (_, N, goal) in settings.items():
             states = run(N, goal, learnt.predict)
             predicted_r[scenario, variant, model] = end_effector(states)
