@@ -101,10 +101,10 @@ def test_tiny_bases_work(n_basis):
     assert model.predict(data.X).shape == (30, 2)
 
 
-def test_ridge_keeps_weights_of_unvisited_basis_functions_bounded():
-    """Regression: without the ridge, one arm trial (xθ constraint, trial 23 of
-    ``cclearn reproduce arm --seed 0``) reached test NNCE 78.6, its weights running away
-    on basis functions that see almost no data."""
+def test_arm_trial_whose_weights_once_ran_away_stays_bounded():
+    """Regression: one arm trial (xθ constraint, trial 23 of ``cclearn reproduce arm
+    --seed 0``) once reached test NNCE 78.6, weights running away on basis functions that
+    see almost no data. The rank chosen on held-out rows keeps such directions out."""
     from cclearn._validation import make_rng
     from cclearn.experiments._common import split_seed, trial_seeds
     from cclearn.systems import make_arm
@@ -114,4 +114,114 @@ def test_ridge_keeps_weights_of_unvisited_basis_functions_bounded():
     test = make_arm("xtheta", 50, random_state=test_seed)
     step1, _ = ProjectionLearner(n_basis=100, random_state=model_seed)._steps(make_rng(model_seed))
     step1.fit(train.X, train.U)
-    assert nnce(test.U_ns, step1.predict(test.X), test.U) < 0.5
+    assert nnce(test.U_ns, step1.predict(test.X), test.U) < 0.05
+
+
+def test_linear_policy_is_exact_for_every_seed():
+    """Table 1 reports NNCE ~1e-9 for the linear policy: every trial must be exact, not
+    just the median (a fold stuck at cost 1e-3 beside exact ones is left out)."""
+    for seed in range(5):
+        train = make_toy(150, "linear", random_state=seed)
+        test = make_toy(150, "linear", theta=train.info["theta"], random_state=50 + seed)
+        model = NullSpaceComponent(16, linear_features=True, random_state=seed)
+        model.fit(train.X, train.U)
+        assert nnce(test.U_ns, model.predict(test.X), test.U) < 1e-12
+
+
+def test_fitted_diagnostics():
+    data = make_toy(150, "limit_cycle", random_state=7)
+    model = NullSpaceComponent(16, n_folds=4, random_state=0).fit(data.X, data.U)
+    assert model.n_iter_ > 0
+    assert model.stop_reason_ in ("rank_selected", "max_rank")
+    assert model.ranks_.shape == (4,) and model.folds_kept_.any()
+    assert 0 <= model.validation_cost_ < 0.01
+    assert model.cost_ < 0.01 * np.sum(data.U**2)
+
+
+def test_score_is_the_negative_normalised_cost_and_ranks_models():
+    from sklearn.model_selection import KFold, cross_val_score
+
+    from cclearn.metrics import total_variance
+    from cclearn.null_space import _cost
+
+    train = make_toy(150, "limit_cycle", random_state=8)
+    test = make_toy(150, "limit_cycle", theta=train.info["theta"], random_state=9)
+    model = NullSpaceComponent(16, random_state=0).fit(train.X, train.U)
+    expected = -_cost(model.weights_, model.basis_.transform(test.X), test.U) / (
+        len(test.U) * total_variance(test.U)
+    )
+    assert model.score(test.X, test.U) == pytest.approx(expected, rel=1e-12)
+    assert -1e-2 < model.score(test.X, test.U) <= 0
+    # a shrunken copy of the same field is inconsistent with eq. (5): a lower score
+    shrunk = NullSpaceComponent(16).fit(train.X, train.U)
+    shrunk.weights_ = 0.5 * model.weights_
+    assert shrunk.score(test.X, test.U) < model.score(test.X, test.U)
+    scores = cross_val_score(NullSpaceComponent(16, random_state=0), train.X, train.U, cv=KFold(3))
+    assert scores.shape == (3,) and np.all(scores <= 0) and np.all(scores > -0.05)
+
+
+def test_spectral_coordinates_round_trip():
+    from cclearn.null_space import _Spectral
+
+    rng = np.random.default_rng(11)
+    features = (
+        RadialBasis(8).fit(rng.uniform(-1, 1, (60, 2)), rng).transform(rng.uniform(-1, 1, (60, 2)))
+    )
+    spectral = _Spectral(features)
+    coefficients = rng.standard_normal((2, 8))
+    weights = spectral.to_weights(coefficients)
+    assert_allclose(features @ weights.T, spectral.left @ coefficients.T, atol=1e-10)
+    assert_allclose(spectral.from_weights(weights, 8), coefficients, atol=1e-8)
+
+
+@pytest.mark.parametrize(
+    "params, message",
+    [
+        ({"n_folds": 1}, "n_folds must be at least 2"),
+        ({"n_restarts": 2.5}, "n_restarts must be a whole number"),
+        ({"growth": 1.0}, "growth must be above 1"),
+        ({"rcond": 0.0}, "rcond must lie in"),
+        ({"first_rcond": 1e-12}, "first_rcond must be at least rcond"),
+        ({"width_scale": 0.0}, "width_scale must be positive"),
+    ],
+)
+def test_bad_parameters_are_rejected(params, message):
+    data = make_toy(40, "limit_cycle", random_state=0)
+    with pytest.raises(ValueError, match=message):
+        NullSpaceComponent(4, **params).fit(data.X, data.U)
+
+
+def test_too_few_rows_per_fold_is_an_error():
+    data = make_toy(9, "limit_cycle", random_state=0)
+    with pytest.raises(ValueError, match="at least two rows per fold"):
+        NullSpaceComponent(2, n_folds=5).fit(data.X, data.U)
+
+
+_THREAD_SCRIPT = """
+import numpy as np, sys
+from cclearn import NullSpaceComponent
+from cclearn.systems import make_arm
+data = make_arm("xz", 12, random_state=3)
+model = NullSpaceComponent(30, random_state=5).fit(data.X, data.U)
+sys.stdout.write(model.weights_.tobytes().hex())
+"""
+
+
+def test_same_seed_same_model_whatever_the_thread_count():
+    """Regression: the same seed once gave models differing by 0.08 with
+    OMP_NUM_THREADS=1 against the default, as step 1 fell into different minima."""
+    import os
+    import subprocess
+    import sys
+
+    outputs = []
+    for threads in ("1", "2"):
+        env = dict(os.environ)
+        for name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+            env[name] = threads
+        run = subprocess.run(
+            [sys.executable, "-c", _THREAD_SCRIPT], env=env, capture_output=True, text=True
+        )
+        assert run.returncode == 0, run.stderr
+        outputs.append(run.stdout)
+    assert outputs[0] == outputs[1]

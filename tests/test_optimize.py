@@ -62,7 +62,10 @@ def test_reaches_the_same_minimum_as_minpack():
         return StructuredResiduals(residuals, g)
 
     start = 0.1 * rng.standard_normal((2, features.shape[1]))
-    ours, cost = minimise(evaluate, features, start, max_iter=200)
+    result = minimise(evaluate, features, start, max_iter=200)
+    cost = result.cost
+    assert result.reason in ("ftol", "xtol", "cost_floor", "no_descent")
+    assert 0 < result.n_iter < 200
     reference = least_squares(
         lambda w: evaluate(w.reshape(start.shape)).residuals.ravel(),
         start.ravel(),
@@ -85,5 +88,60 @@ def test_cost_floor_stops_early():
         return StructuredResiduals(residuals, g)
 
     start = np.zeros((2, features.shape[1]))
-    _, cost = minimise(evaluate, features, start, cost_floor=np.inf)
-    assert cost == float(np.sum(U**2))
+    result = minimise(evaluate, features, start, cost_floor=np.inf)
+    assert result.cost == float(np.sum(U**2))
+    assert (result.n_iter, result.reason) == (0, "cost_floor")
+
+
+def test_step1_reaches_minpack_costs_from_the_same_starts():
+    """Eq. (5) on a small arm problem in the spectral coordinates step 1 uses, at three
+    ranks, from the regression start and three random ones: with the same budget of 100
+    iterations (MINPACK: evaluations), our final cost is at most MINPACK's in the median
+    and in most cases. The problem has many minima, so single starts may end in different
+    ones either way (``benchmarks/step1_solvers.py`` measures the real sizes)."""
+    from cclearn.null_space import _Spectral
+    from cclearn.systems import make_arm
+
+    data = make_arm("xtheta", 10, random_state=1)
+    rng = np.random.default_rng(4)
+    features = RadialBasis(20).fit(data.X, rng).transform(data.X)
+    spectral = _Spectral(features)
+    U = data.U
+    scale = np.sqrt(np.mean(U**2, axis=0))[:, None]
+    ratios = []
+    for rcond in (1e-2, 1e-4, 1e-6):
+        k = spectral.rank(rcond)
+        Z = spectral.left[:, :k]
+
+        def residuals(c, Z=Z, k=k):
+            return null_space_residuals(c.reshape(3, k), Z, U).residuals.ravel()
+
+        def jacobian(c, Z=Z, k=k):
+            return _dense_jacobian(null_space_residuals(c.reshape(3, k), Z, U), Z)
+
+        starts = [U.T @ Z] + [
+            spectral.from_weights(scale * rng.standard_normal((3, 20)), k) for _ in range(3)
+        ]
+        for start in starts:
+            ours = minimise(
+                lambda c, Z=Z: null_space_residuals(c, Z, U),
+                Z,
+                start,
+                max_iter=100,
+                ftol=1e-12,
+                xtol=1e-12,
+            )
+            reference = least_squares(
+                residuals,
+                start.ravel(),
+                jac=jacobian,
+                method="lm",
+                max_nfev=100,
+                ftol=1e-12,
+                xtol=1e-12,
+                gtol=1e-12,
+            )
+            ratios.append(ours.cost / max(2 * reference.cost, 1e-300))
+    ratios = np.array(ratios)
+    assert np.median(ratios) <= 1.0
+    assert np.mean(ratios <= 1.01) >= 2 / 3

@@ -7,8 +7,8 @@ respect to a weight matrix W (P × M) factors as
 
 a small vector g per residual times the feature vector f_n = β(x_n). The Gauss–Newton
 matrix is then JᵀJ = Σ_n Σ_k (g_{n,k} g_{n,k}ᵀ) ⊗ (f_n f_nᵀ), which this module forms in
-blocks of samples with BLAS (memory linear in the number of samples) and solves by
-Cholesky, with Marquardt's diagonal damping and Nielsen's update of the damping factor.
+blocks of samples with BLAS (memory linear in the number of samples); the damped systems
+are solved by Cholesky inside a trust region, as in MINPACK (see :func:`minimise`).
 
 Why not :func:`scipy.optimize.least_squares`: on the three-link-arm problem (2,500
 samples × 300 weights) MINPACK's ``method="lm"`` spent 50–150 ms per iteration on its
@@ -26,10 +26,19 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.linalg import LinAlgError, cho_factor, cho_solve
+from scipy.linalg import LinAlgError, cho_factor, cho_solve, solve_triangular
+from scipy.linalg.blas import dsyrk
 from threadpoolctl import threadpool_limits
 
-__all__ = ["StructuredResiduals", "minimise", "gauss_newton_system", "single_threaded_blas"]
+__all__ = [
+    "LMResult",
+    "STOP_REASONS",
+    "StructuredResiduals",
+    "gauss_newton_system",
+    "minimise",
+    "single_threaded_blas",
+    "summarise_reasons",
+]
 
 # Rows of the dense Jacobian block formed at once (rows × parameters doubles).
 _BLOCK_ENTRIES = 4_000_000
@@ -43,6 +52,51 @@ def single_threaded_blas() -> threadpool_limits:
     3.5 s on the three-link-arm benchmark). Parallelism belongs to the trials instead.
     """
     return threadpool_limits(limits=1, user_api="blas")
+
+
+#: Why :func:`minimise` stopped, as reported by ``LMResult.reason`` and the estimators'
+#: ``stop_reason_``.
+STOP_REASONS = {
+    "ftol": "an accepted step lowered the cost by less than ftol times the cost",
+    "xtol": "the step became smaller than xtol times the size of the weights",
+    "cost_floor": "the cost reached the floor (a zero-residual fit)",
+    "max_iter": "the iteration cap was reached before a convergence test passed",
+    "no_descent": "no damped step lowered the cost (a minimum to machine precision)",
+}
+
+
+@dataclass
+class LMResult:
+    """Outcome of :func:`minimise`.
+
+    Attributes
+    ----------
+    weights : ndarray of shape (P, M)
+    cost : float
+        ``Σ residuals²`` at ``weights``.
+    n_iter : int
+        Iterations run (each one Jacobian evaluation).
+    reason : str
+        A key of :data:`STOP_REASONS`.
+    """
+
+    weights: NDArray[np.float64]
+    cost: float
+    n_iter: int
+    reason: str
+
+
+def summarise_reasons(reasons: list[str]) -> str:
+    """One stopping reason for a fit made of several Levenberg–Marquardt runs.
+
+    ``"max_iter"`` if any run hit its cap (the fit may not have converged), else the most
+    frequent reason (ties: the first seen); ``"none"`` if there were no runs.
+    """
+    if not reasons:
+        return "none"
+    if "max_iter" in reasons:
+        return "max_iter"
+    return max(dict.fromkeys(reasons), key=reasons.count)
 
 
 @dataclass
@@ -81,8 +135,69 @@ def gauss_newton_system(
     for start in range(0, n_samples, block):  # blocks of samples bound the memory
         stop = min(start + block, n_samples)
         rows = np.einsum("nkp,nm->nkpm", g[start:stop], features[start:stop]).reshape(-1, n_params)
-        hessian += rows.T @ rows
-    return hessian, gradient
+        # the upper triangle of rowsᵀrows (BLAS syrk: half the work of a full product)
+        hessian += dsyrk(1.0, rows.T, trans=0)  # rows.T is Fortran-ordered: no copy
+    upper = np.triu(hessian)
+    return upper + np.triu(upper, 1).T, gradient
+
+
+def _scaled_step(
+    hessian: NDArray[np.float64],
+    gradient: NDArray[np.float64],
+    scale: NDArray[np.float64],
+    radius: float,
+    damping: float,
+) -> tuple[NDArray[np.float64] | None, float]:
+    """The Levenberg–Marquardt step of length about ``radius`` in scaled coordinates.
+
+    With H̃ = D⁻¹ H D⁻¹ and g̃ = D⁻¹ g, the step is p(λ) = −(H̃ + λI)⁻¹ g̃: the Gauss–Newton
+    step (λ = 0) if it lies inside the trust region, else the λ with ‖p(λ)‖ = radius
+    (within 10 %), found by Moré's safeguarded Newton iteration on 1/‖p(λ)‖, starting
+    from the previous λ. Each trial λ costs one Cholesky factorisation.
+
+    Returns
+    -------
+    p : ndarray of shape (P,) or None
+        The scaled step (the weights move by p / D), or None if no λ gave a factorisation.
+    damping : float
+        The λ used.
+    """
+    scaled_hessian = hessian / np.outer(scale, scale)
+    scaled_gradient = gradient / scale
+    identity = np.eye(len(gradient))
+
+    def solve(lam: float):
+        try:
+            factor = cho_factor(scaled_hessian + lam * identity, lower=True, check_finite=False)
+        except (LinAlgError, ValueError):
+            return None, None
+        return -cho_solve(factor, scaled_gradient, check_finite=False), factor[0]
+
+    step, _ = solve(0.0)
+    if step is not None and np.all(np.isfinite(step)) and np.linalg.norm(step) <= 1.1 * radius:
+        return step, 0.0
+    gradient_norm = float(np.linalg.norm(scaled_gradient))
+    lower, upper = 0.0, gradient_norm / radius
+    floor = 1e-12 * (1.0 + float(np.max(np.diag(scaled_hessian))))
+    lam = min(max(damping, floor), upper) if damping > 0 else max(floor, 1e-3 * upper)
+    step = None
+    for _ in range(12):
+        step, factor = solve(lam)
+        if step is None:  # not positive definite at this λ: move up
+            lower, lam = lam, max(2.0 * lam, floor)
+            continue
+        length = float(np.linalg.norm(step))
+        if abs(length - radius) <= 0.1 * radius:
+            break
+        if length > radius:
+            lower = max(lower, lam)
+        else:
+            upper = min(upper, lam)
+        q = solve_triangular(np.tril(factor), step, lower=True, check_finite=False)
+        candidate = lam + (length / float(np.linalg.norm(q))) ** 2 * (length - radius) / radius
+        lam = candidate if lower < candidate < upper else 0.5 * (lower + upper)
+        lam = max(lam, floor)
+    return step, lam
 
 
 def minimise(
@@ -94,9 +209,14 @@ def minimise(
     ftol: float = 1e-10,
     xtol: float = 1e-10,
     cost_floor: float = 0.0,
-    ridge: float | NDArray[np.float64] = 0.0,
-) -> tuple[NDArray[np.float64], float]:
+) -> LMResult:
     """Minimise ``Σ residuals²`` over a weight matrix by Levenberg–Marquardt.
+
+    The trust-region form of MINPACK's ``lmder`` (Moré 1978): steps are taken in the
+    coordinates scaled by D = √diag(JᵀJ) (its running maximum over iterations), their
+    length bounded by a radius that grows after good steps and shrinks after poor ones;
+    the damping λ that meets the radius is found by :func:`_scaled_step`. JᵀJ and Jᵀr
+    come from :func:`gauss_newton_system` (never the whole Jacobian).
 
     Parameters
     ----------
@@ -109,72 +229,65 @@ def minimise(
     ftol : float
         Stop when an accepted step lowers the cost by less than ``ftol`` times the cost.
     xtol : float
-        Stop when the step is smaller than ``xtol`` times the size of the weights.
+        Stop when the step (or the trust region) is smaller than ``xtol`` times the size
+        of the scaled weights.
     cost_floor : float, default=0
         Stop as soon as the cost is at or below this value (a zero-residual problem
         otherwise creeps towards 0 in ever smaller relative steps).
-    ridge : float or ndarray of shape (P, M), default=0
-        Adds ``Σ ridge * W²`` to the cost, so that weights of basis functions that see
-        almost no data stay small instead of growing without bound.
 
     Returns
     -------
-    weights : ndarray of shape (P, M)
-    cost : float
-        ``Σ residuals²`` at the returned weights.
+    LMResult
+        The weights, their cost, the iterations run and why the loop stopped.
     """
     shape = start.shape
     weights = start.astype(np.float64, copy=True)
-    ridge = np.broadcast_to(np.asarray(ridge, dtype=np.float64), shape)
-
-    def penalty(w: NDArray[np.float64]) -> float:
-        return float(np.sum(ridge * w**2))
-
     current = evaluate(weights)
-    cost = float(np.sum(current.residuals**2)) + penalty(weights)
-    damping, growth = None, 2.0
-    for _ in range(max_iter):
+    cost = float(np.sum(current.residuals**2))
+    running_diagonal = None
+    radius = None
+    damping = 0.0
+    for iteration in range(max_iter):
         if cost <= cost_floor:
-            break
+            return LMResult(weights, cost, iteration, "cost_floor")
         hessian, gradient = gauss_newton_system(current, features)
-        hessian[np.diag_indices_from(hessian)] += ridge.ravel()
-        gradient = gradient + (ridge * weights).ravel()
-        diagonal = np.diag(hessian).copy()
-        diagonal = np.maximum(diagonal, 1e-12 * max(diagonal.max(), 1e-300))
-        if damping is None:
-            damping = 1e-3
-        accepted = False
-        while not accepted:
-            system = hessian + damping * np.diag(diagonal)
-            try:
-                step = -cho_solve(cho_factor(system, check_finite=False), gradient)
-            except (LinAlgError, ValueError):
-                damping *= growth
-                growth *= 2.0
-                if damping > 1e16:
-                    return weights, cost
-                continue
-            trial_weights = weights + step.reshape(shape)
+        diagonal = np.diag(hessian)
+        running_diagonal = (
+            diagonal.copy() if running_diagonal is None else np.maximum(running_diagonal, diagonal)
+        )
+        scale = np.sqrt(np.maximum(running_diagonal, 1e-12 * max(running_diagonal.max(), 1e-300)))
+        size = float(np.linalg.norm(scale * weights.ravel()))
+        if radius is None:
+            radius = 100.0 * size if size > 0 else 100.0
+        while True:
+            step, damping = _scaled_step(hessian, gradient, scale, radius, damping)
+            if step is None or not np.all(np.isfinite(step)):
+                return LMResult(weights, cost, iteration + 1, "no_descent")
+            change = step / scale
+            trial_weights = weights + change.reshape(shape)
             trial = evaluate(trial_weights)
-            trial_cost = float(np.sum(trial.residuals**2)) + penalty(trial_weights)
-            # reduction predicted by the damped quadratic model of Σ r²
-            predicted = -(2.0 * gradient @ step + step @ (hessian @ step))
+            trial_cost = float(np.sum(trial.residuals**2))
+            # reduction predicted by the quadratic model of Σ r²
+            predicted = -(2.0 * gradient @ change + change @ (hessian @ change))
             actual = cost - trial_cost
-            if np.isfinite(trial_cost) and actual > 0 and predicted > 0:
-                ratio = actual / predicted
-                damping *= max(1.0 / 3.0, 1.0 - (2.0 * ratio - 1.0) ** 3)
-                growth = 2.0
-                accepted = True
-            else:
-                damping *= growth
-                growth *= 2.0
-                small_step = np.linalg.norm(step) <= xtol * (np.linalg.norm(weights) + xtol)
-                if damping > 1e16 or small_step:
-                    return weights, cost
-        small_step = np.linalg.norm(step) <= xtol * (np.linalg.norm(weights) + xtol)
+            ratio = actual / predicted if predicted > 0 and np.isfinite(trial_cost) else -1.0
+            length = float(np.linalg.norm(step))
+            if ratio < 0.25:
+                radius = 0.5 * min(radius, length)
+            elif ratio > 0.75 or damping == 0.0:
+                radius = max(radius, 2.0 * length)
+            if ratio > 1e-4 and actual > 0:
+                break
+            if radius <= xtol * size or radius == 0.0:
+                return LMResult(weights, cost, iteration + 1, "xtol")
+        small_step = length <= xtol * (size + xtol)
         weights, current = trial_weights, trial
         converged = actual <= ftol * cost
         cost = trial_cost
-        if converged or small_step:
-            break
-    return weights, cost
+        if converged:
+            return LMResult(weights, cost, iteration + 1, "ftol")
+        if small_step:
+            return LMResult(weights, cost, iteration + 1, "xtol")
+    if cost <= cost_floor:
+        return LMResult(weights, cost, max_iter, "cost_floor")
+    return LMResult(weights, cost, max_iter, "max_iter")

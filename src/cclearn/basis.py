@@ -13,6 +13,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.distance import cdist, pdist
 from scipy.special import softmax
 from sklearn.cluster import KMeans
+from threadpoolctl import threadpool_limits
 
 __all__ = ["RadialBasis"]
 
@@ -67,7 +68,12 @@ class RadialBasis:
         if X.shape[0] > _KMEANS_MAX_SAMPLES:
             X = X[rng.choice(X.shape[0], _KMEANS_MAX_SAMPLES, replace=False)]
         seed = int(rng.integers(2**31 - 1))
-        kmeans = KMeans(n_clusters=self.n_basis, n_init=3, random_state=seed).fit(X)
+        # one thread: k-means' parallel reductions change the centres' last bits with the
+        # thread count, and step 1 amplifies such differences into different minima
+        # (measured: 0.08 apart); single-threaded, k-means costs 0.94 s against 0.84 s on
+        # 20,000 points and 100 centres here
+        with threadpool_limits(limits=1):
+            kmeans = KMeans(n_clusters=self.n_basis, n_init=3, random_state=seed).fit(X)
         self.set_params(kmeans.cluster_centers_, None, X)
         return self
 

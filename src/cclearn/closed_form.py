@@ -166,6 +166,10 @@ class ClosedFormConstraint(ConstraintPredictions, ActionEstimator):
         for S' = 0, 1, …, S_max rows.
     rank_scale_ : float
         Σ‖ũ_ns‖² + Σ‖ũ_ts‖², the unit of ``tol``.
+    n_iter_ : int
+        Always 0: the fit is a direct (closed-form) solve.
+    stop_reason_ : str
+        Always ``"closed_form"``.
     basis_ : RadialBasis or None
         Fitted basis (``"state_dependent"`` only).
     n_features_in_ : int
@@ -318,6 +322,7 @@ class ClosedFormConstraint(ConstraintPredictions, ActionEstimator):
             self.selection_ = _orthonormal_rows(components[:n_constraints, 0, :])
         self.rank_trace_ = trace
         self.rank_scale_ = scale
+        self.n_iter_, self.stop_reason_ = 0, "closed_form"
         return self
 
     def _candidates(self, regressors, U_ns, U_ts, energy_ns, n_action, shape):
@@ -432,6 +437,7 @@ class ClosedFormConstraint(ConstraintPredictions, ActionEstimator):
         """Set the arrays saved by :meth:`_persist_state` back (scalars are already set)."""
         self.components_ = arrays[prefix + "components"]
         self.component_weights_ = arrays[prefix + "component_weights"]
+        self.n_iter_, self.stop_reason_ = 0, "closed_form"
         self.spectrum_ = arrays[prefix + "spectrum"]
         self.rank_trace_ = {
             name: arrays[prefix + "rank_trace/" + name] for name in ("ns", "ts", "combined")

@@ -34,7 +34,13 @@ from ._directions import (
     framed_direction,
     orthogonalise,
 )
-from ._optimize import StructuredResiduals, minimise, single_threaded_blas
+from ._optimize import (
+    LMResult,
+    StructuredResiduals,
+    minimise,
+    single_threaded_blas,
+    summarise_reasons,
+)
 from ._step2 import (
     KINDS,
     ConstraintPredictions,
@@ -135,6 +141,13 @@ class ConstraintModel(ConstraintPredictions, ActionEstimator):
         the last entry is the rejected vector unless S reached its maximum or was fixed.
     rank_scale_ : float
         Σ‖ũ_ns‖² + Σ‖ũ_ts‖², the unit of ``tol``.
+    n_iter_ : int
+        Levenberg–Marquardt iterations run in the whole fit (every start and vector).
+    stop_reason_ : str
+        Why the final fits of the vectors tried stopped (see
+        :func:`~cclearn._optimize.summarise_reasons`): ``"max_iter"`` if any of them hit
+        the cap, else the convergence test that stopped most of them; ``"none"`` when no
+        iterative fit was needed.
     basis_ : RadialBasis or None
         Fitted basis (``"state_dependent"`` only).
     n_features_in_ : int
@@ -250,6 +263,7 @@ class ConstraintModel(ConstraintPredictions, ActionEstimator):
         weights, frames, terms = [], [], [objective_terms(previous, U_ns, U_ts)]
         scale = energy_ns + energy_ts
         n_tries = max_constraints if self.n_constraints is None else self.n_constraints
+        self._n_iter, self._reasons = 0, []
         for _ in range(n_tries):
             with single_threaded_blas():
                 theta, frame, row, alpha = self._fit_vector(
@@ -279,6 +293,9 @@ class ConstraintModel(ConstraintPredictions, ActionEstimator):
             self.selection_ = rows
         self.rank_trace_ = {name: np.array([t[name] for t in terms]) for name in OBJECTIVES}
         self.rank_scale_ = scale
+        self.n_iter_ = self._n_iter
+        self.stop_reason_ = summarise_reasons(self._reasons)
+        del self._n_iter, self._reasons
         self.n_features_in_ = X.shape[1]
         self.n_action_ = n_action
         self.n_task_ = n_task
@@ -316,6 +333,7 @@ class ConstraintModel(ConstraintPredictions, ActionEstimator):
             free = _free_directions(mean_projection, U_ns.shape[1] - previous.shape[1])
             candidates = self._unit_starts(free, U_ns, W_ts, rng)
         k = free.shape[1]
+        log: list[LMResult] = []  # every Levenberg–Marquardt run, the final one last
 
         def make_direction(frame, idx=slice(None)):
             """α on the samples ``idx`` for the given frame (all samples by default)."""
@@ -362,8 +380,9 @@ class ConstraintModel(ConstraintPredictions, ActionEstimator):
                     *vector_residuals(alpha, target_ns, target_ts, self.objective)
                 )
 
-            weights, cost = minimise(evaluate, F, weights, max_iter=max_iter, cost_floor=floor)
-            return weights, cost, frame
+            result = minimise(evaluate, F, weights, max_iter=max_iter, cost_floor=floor)
+            log.append(result)
+            return result.weights, result.cost, frame
 
         if k == 1:
             best = fit(candidates[0], 0)
@@ -378,6 +397,9 @@ class ConstraintModel(ConstraintPredictions, ActionEstimator):
 
         weights, _, frame = best
         alpha, row = make_direction(frame)(features @ weights.T, derivative=False)
+        self._n_iter += sum(result.n_iter for result in log)
+        if log:
+            self._reasons.append(log[-1].reason)
         return weights, frame, row, alpha.alpha
 
     def _unit_starts(self, free, U_ns, W_ts, rng) -> list[NDArray[np.float64]]:

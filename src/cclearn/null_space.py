@@ -8,9 +8,9 @@ W                   ``weights_``                        ũ_ns(x) = W β(x)
 ũ_ns, ũ_ts          ``predict(X)``, ``U − predict(X)``  learnt null-space / task-space parts
 P̃_n                 ũ_n ũ_nᵀ / ‖ũ_n‖²                   projection onto ũ_n
 
-Eq. ``learn-uns`` (Towell et al. 2010) minimises E[ũ] = Σ_n ‖P̃_n u_n − ũ_n‖². Because
-P̃_n u_n − ũ_n = ũ_n (ũ_nᵀu_n/‖ũ_n‖² − 1), its norm is |ũ_nᵀu_n/‖ũ_n‖ − ‖ũ_n‖|, so each
-sample contributes the single residual
+Eq. (5) of the paper, ``learn-uns`` (Towell et al. 2010), minimises
+E[ũ] = Σ_n ‖P̃_n u_n − ũ_n‖². Because P̃_n u_n − ũ_n = ũ_n (ũ_nᵀu_n/‖ũ_n‖² − 1), its norm
+is |ũ_nᵀu_n/‖ũ_n‖ − ‖ũ_n‖|, so each sample contributes the single residual
 
     r_n = û_nᵀ u_n − ‖ũ_n‖,      û_n = ũ_n / ‖ũ_n‖,
 
@@ -18,19 +18,45 @@ whose gradient with respect to ũ_n is g_n = (I − û_n û_nᵀ) u_n / ‖ũ_n�
 respect to W is g_n ⊗ β(x_n). No ε is added under the norm: an ε there makes ũ ≡ 0 a
 spurious zero-cost solution.
 
-The objective has a trivial minimiser, ũ = u, which a flexible model can approach; the
-start from the regression of U on β sits close to it. Random restarts, screened briefly
-with the best refined, are what finds the consistent solution (see ``n_restarts``).
+How the fit works, and why
+--------------------------
+r_n = 0 holds for every ũ_n on the sphere whose diameter runs from 0 to u_n, so eq. (5) has
+many near-zero-cost solutions besides the true u_ns: ũ = u itself, and smooth fields that
+follow u where no other demonstration passes close by. Which one a fit lands in is decided
+by the flexibility of the model, not by the last digits of the training cost. Three
+measured facts shape the estimator (``benchmarks/step1_solvers.py``):
+
+* Normalised RBFs on trajectory data are almost collinear (feature matrices of the arm of
+  §4.3 have condition numbers 1e10–1e13), so the good solutions have large, cancelling
+  weights, and a Gauss–Newton step formed from βᵀβ loses them to rounding. The fit is
+  therefore made in the *spectral coordinates* of the feature matrix, F = U_F S Vᵀ:
+  ũ = U_F[:, :k] V_kᵀ, whose columns are orthonormal.
+* The k leading spectral directions are the smoothest functions the basis offers on the
+  data. The fit is a *continuation* over k: first the directions whose singular value is
+  at least ``first_rcond`` times the largest, fitted from several starts (screened once,
+  on every row: the coarse problem has few parameters and few minima), then ×``growth``
+  more directions per stage, each warm-started from the last, up to the numerical rank.
+* Which stage generalises is decided on data the stage was not fitted to: the rows are cut
+  into ``n_folds`` contiguous blocks (whole stretches of trajectories, when rows are in
+  recording order); for each block, the path is fitted on the other blocks, the stage with
+  the lowest held-out cost of eq. (5) is kept and refined at its rank. W is the mean of
+  the fold models (those whose held-out cost is within 100× of the best fold's), which is
+  again one linear model W β(x).
+
+This replaces the ridge penalty of earlier versions, which held the weights away from the
+good solutions (measured on arm xθ: training cost 0.85 with it against 6e-4 without).
 """
 
 from __future__ import annotations
+
+import copy
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from sklearn.utils.validation import check_is_fitted
 
 from ._base import ActionEstimator
-from ._optimize import StructuredResiduals, minimise, single_threaded_blas
+from ._optimize import LMResult, StructuredResiduals, minimise, single_threaded_blas
 from ._validation import (
     check_actions,
     check_matrix,
@@ -40,12 +66,35 @@ from ._validation import (
     make_rng,
 )
 from .basis import RadialBasis
+from .metrics import total_variance
 
-__all__ = ["NullSpaceComponent", "null_space_residuals"]
+__all__ = ["NullSpaceComponent", "null_space_residuals", "spectral_stages"]
 
-# Starts are compared on a random subset of at most this many samples: enough to tell a
-# consistent solution from a degenerate one, and it keeps 100,000-sample fits fast.
+# Starts of the constraint fit (step 2) are screened on a random subset of at most this
+# many samples.
 SCREEN_SAMPLES = 5_000
+# Each fold's continuation path is fitted on at most this many rows (a random subset of
+# its training blocks) and scored on at most VALIDATION_SAMPLES held-out rows; only the
+# final polish then sees every row. Below these sizes nothing is subsampled.
+PATH_SAMPLES = 20_000
+VALIDATION_SAMPLES = 10_000
+# A fold model whose held-out cost exceeds this multiple of the best fold's is left out.
+_OUTLIER_FACTOR = 100.0
+# Iterations of the refinement of each fold's chosen stage.
+_REFINE_ITER = 30
+# A fold's path stops once its held-out cost has not improved for this many stages.
+_PATIENCE = 2
+# Iterations of the final polish on all rows, used only when paths were subsampled.
+_POLISH_ITER = 20
+
+
+def _candidates(value) -> tuple:
+    """A parameter that may be one value or a sequence of candidates, as a tuple."""
+    if isinstance(value, (list, tuple, np.ndarray)):
+        if len(value) == 0:
+            raise ValueError("a sequence of candidate values must not be empty.")
+        return tuple(value.tolist() if isinstance(value, np.ndarray) else value)
+    return (value,)
 
 
 def _screening_subset(n_samples: int, rng: np.random.Generator) -> NDArray[np.intp]:
@@ -54,14 +103,10 @@ def _screening_subset(n_samples: int, rng: np.random.Generator) -> NDArray[np.in
     return np.sort(rng.choice(n_samples, SCREEN_SAMPLES, replace=False))
 
 
-# the coarse problem is small: it is searched with more random starts
-_COARSE_RESTARTS, _COARSE_SCREEN, _COARSE_ITER = 2, 1, 1
-
-
 def null_space_residuals(
     weights: NDArray[np.float64], features: NDArray[np.float64], U: NDArray[np.float64]
 ) -> StructuredResiduals:
-    """Residuals of eq. ``learn-uns`` and their factored Jacobian.
+    """Residuals of eq. (5) ``learn-uns`` and their factored Jacobian.
 
     Parameters
     ----------
@@ -86,40 +131,178 @@ def null_space_residuals(
     return StructuredResiduals(residuals[:, None], g[:, None, :])
 
 
+def _cost(weights, features, U) -> float:
+    return float(np.sum(null_space_residuals(weights, features, U).residuals ** 2))
+
+
+def spectral_stages(spectral, first_rcond: float, growth: float, rcond: float) -> list[int]:
+    """Ranks k of the continuation stages on the coordinates ``spectral`` (a ``_Spectral``).
+
+    The first stage keeps the directions whose singular value is at least
+    ``first_rcond`` times the largest (at least six, when there are as many), preceded by
+    the affine model alone when there are linear features; each later one ×``growth`` (at
+    least +1) more, up to the directions above ``rcond`` times the largest.
+    """
+    n_max = max(spectral.rank(rcond), 1)
+    ranks = [min(max(spectral.rank(first_rcond), 6), n_max)]
+    if 0 < spectral.n_fixed < ranks[0]:
+        ranks.insert(0, spectral.n_fixed)  # with linear features: the affine model first
+    while ranks[-1] < n_max:
+        ranks.append(min(n_max, max(ranks[-1] + 1, int(round(ranks[-1] * growth)))))
+    return ranks
+
+
+class _Spectral:
+    """Orthonormal coordinates of a feature matrix F (N × M): ũ = Z[:, :k] Cᵀ.
+
+    Without linear features, Z holds the left singular vectors of F (F = Z S Vᵀ), in
+    order of decreasing singular value. With ``n_linear`` appended linear features, the
+    affine functions of x (the constant, since rows of β sum to one, and the ``n_linear``
+    state columns) come first, orthonormalised, followed by the singular vectors of the
+    radial part with the affine part projected out. The continuation then starts from
+    the affine model alone (measured on the linear toy policy: exact in 28 of 30 trials
+    when the first stage mixed radial directions in, in all 30 from the affine model).
+    """
+
+    def __init__(self, features: NDArray[np.float64], n_linear: int = 0):
+        n_features = features.shape[1]
+        if n_linear == 0:
+            self.left, values, right = np.linalg.svd(features, full_matrices=False)
+            self.n_fixed = 0
+            self.values = values
+            self.maps = right.T / np.where(values > 0, values, np.inf)  # F maps = Z
+            return
+        n_rbf = n_features - n_linear
+        combine = np.zeros((n_features, n_linear + 1))
+        combine[:n_rbf, 0] = 1.0
+        combine[n_rbf:, 1:] = np.eye(n_linear)
+        fixed, triangle = np.linalg.qr(features @ combine)
+        fixed_maps = combine @ np.linalg.inv(triangle)
+        radial = features[:, :n_rbf]
+        overlap = fixed.T @ radial
+        rest, values, right = np.linalg.svd(radial - fixed @ overlap, full_matrices=False)
+        inverse = right.T / np.where(values > 0, values, np.inf)
+        rest_maps = np.zeros((n_features, len(values)))
+        rest_maps[:n_rbf] = inverse
+        rest_maps -= fixed_maps @ (overlap @ inverse)
+        self.left = np.hstack([fixed, rest])
+        self.n_fixed = n_linear + 1
+        self.values = np.concatenate([np.full(self.n_fixed, np.inf), values])
+        self.maps = np.hstack([fixed_maps, rest_maps])
+        self._gram = features.T @ self.left
+
+    def rank(self, rcond: float = 1e-12) -> int:
+        """Directions whose singular value exceeds ``rcond`` times the largest finite one
+        (the affine directions always count)."""
+        finite = self.values[self.n_fixed :]
+        if len(finite) == 0 or finite[0] <= 0:
+            return self.n_fixed
+        return self.n_fixed + int(np.sum(finite > rcond * finite[0]))
+
+    def to_weights(self, coefficients: NDArray[np.float64]) -> NDArray[np.float64]:
+        """W with F Wᵀ = Z[:, :k] Cᵀ, for C of shape (n_action, k)."""
+        return coefficients @ self.maps[:, : coefficients.shape[1]].T
+
+    def from_weights(self, weights: NDArray[np.float64], k: int) -> NDArray[np.float64]:
+        """C of the projection of F Wᵀ onto the k leading directions."""
+        if self.n_fixed == 0:
+            return (weights @ self.maps[:, :k]) * self.values[:k] ** 2
+        return weights @ self._gram[:, :k]
+
+
+class _Path:
+    """The spectral continuation of eq. (5) on one set of rows, from a given start.
+
+    ``start`` is ũ_ns on these rows (n_rows, n_action), the coarse solution found by
+    :meth:`NullSpaceComponent._first_stage`; ``held_out`` is (features, U) of the rows
+    left out. ``weights[j]`` is W after stage j (rank ``ranks[j]``) and
+    ``held_out_costs[j]`` its cost of eq. (5) on the held-out rows. The path stops early
+    once that cost has not improved for ``_PATIENCE`` stages.
+    """
+
+    def __init__(self, estimator, features, U, stages, start, held_out):
+        self.U = U
+        self.spectral = _Spectral(features, estimator._n_linear(features))
+        usable = max(self.spectral.rank(), 1)
+        self.n_iter = 0
+        ranks = sorted({min(k, usable) for k in stages})
+        coefficients = start.T @ self.spectral.left[:, : ranks[0]]
+        self.coefficients, self.held_out_costs = [], []
+        for k in ranks:
+            padded = np.zeros((U.shape[1], k))
+            padded[:, : coefficients.shape[1]] = coefficients
+            coefficients = self._run(k, padded, estimator.max_iter).weights
+            self.coefficients.append(coefficients)
+            self.held_out_costs.append(_cost(self.spectral.to_weights(coefficients), *held_out))
+            # stop once the held-out cost has not improved for _PATIENCE stages
+            if len(self.held_out_costs) - 1 - int(np.argmin(self.held_out_costs)) >= _PATIENCE:
+                break
+        self.ranks = [c.shape[1] for c in self.coefficients]
+        self.weights = [self.spectral.to_weights(c) for c in self.coefficients]
+        self.complete = len(self.coefficients) == len(ranks)
+
+    def _run(self, k: int, start, max_iter: int) -> LMResult:
+        result = _fit_rank(self.spectral, k, self.U, start, max_iter)
+        self.n_iter += result.n_iter
+        return result
+
+    def refine(self, stage: int, max_iter: int) -> NDArray[np.float64]:
+        """W of stage ``stage`` after up to ``max_iter`` more iterations at its rank."""
+        coefficients = self.coefficients[stage]
+        result = self._run(coefficients.shape[1], coefficients, max_iter)
+        return self.spectral.to_weights(result.weights)
+
+
+def _fit_rank(spectral: _Spectral, k: int, U, start, max_iter: int) -> LMResult:
+    """Levenberg–Marquardt on eq. (5) in the k leading spectral coordinates."""
+    Z = spectral.left[:, :k]
+    return minimise(
+        lambda c: null_space_residuals(c, Z, U),
+        Z,
+        start,
+        max_iter=max_iter,
+        ftol=1e-12,
+        xtol=1e-12,
+        cost_floor=1e-24 * float(np.sum(U**2)),
+    )
+
+
 class NullSpaceComponent(ActionEstimator):
-    """Learn ũ_ns(x) = W β(x) from states and actions by eq. ``learn-uns``.
+    """Learn ũ_ns(x) = W β(x) from states and actions by eq. (5) ``learn-uns``.
 
     Parameters
     ----------
-    n_basis : int, default=16
-        Number of radial basis functions.
+    n_basis : int or sequence of int, default=16
+        Number of radial basis functions. A sequence: each is tried and the one with the
+        lowest held-out cost (``validation_cost_``) is kept (see ``fit``).
     linear_features : bool, default=False
         Append the state x to the basis, so that affine null-space components (for example
         a linear policy under a constant constraint) are represented exactly.
-    width_scale : float, default=1.0
-        Kernel width as a multiple of the mean distance between centres.
-    coarse_basis : int or None, default=None
-        Size of the coarse model whose solution starts the fit (``None``: about
-        √n_basis; ``0``: none). A coarse model cannot fit u itself, the trivial
-        zero-cost solution of eq. ``learn-uns``, so it lands near a consistent ũ_ns.
+    width_scale : float or sequence of float, default=1.0
+        Kernel width as a multiple of the mean distance between centres; a sequence is
+        searched like ``n_basis`` (with it, over all combinations).
+    n_folds : int, default=5
+        Contiguous blocks of rows used to choose the model's rank (see the module notes);
+        at least 2. Rows should be in recording order (trajectory by trajectory), or
+        shuffled if they are independent samples; each block must hold at least one row.
+    first_rcond : float, default=1e-3
+        The first, coarse stage uses the spectral directions whose singular value is at
+        least ``first_rcond`` times the largest (at least ``min(6, rank)`` of them).
+    growth : float, default=1.3
+        Factor between the ranks of successive stages.
+    rcond : float, default=1e-9
+        Spectral directions whose singular value is below ``rcond`` times the largest
+        are never used (they are numerically absent from the data).
     n_restarts : int, default=5
-        Random starts tried besides the regression and coarse starts. Every start is run
-        for ``screen_iter`` iterations; the lowest-cost one is then refined.
-    screen_iter : int, default=5
-        Levenberg–Marquardt iterations given to each start.
-    max_iter : int, default=50
-        Cap on iterations of the final refinement. More rarely helps: the accuracy of
-        ũ_ns is set by which start wins, not by the last digits of the cost.
+        Random starts of the first stage besides the regression of U on β. Random starts
+        are smooth random fields (weights drawn at the scale of U).
+    screen_iter : int, default=10
+        Levenberg–Marquardt iterations given to each start of the first stage.
+    max_iter : int, default=10
+        Iterations of each later stage (30 for the winner of the first stage).
     min_energy : float, default=0.01
-        Starts whose fitted ũ_ns carries less than this share of the energy Σ‖u‖² are
-        taken for the degenerate solution ũ → 0 and passed over (unless all are).
-    ridge : float, default=1e-10
-        Adds ``ridge * n_samples * ‖W_rbf‖²`` (the radial basis weights) to eq.
-        ``learn-uns``. Without it, weights of basis
-        functions that see almost no data can grow without bound and ruin predictions
-        away from the data. In ``cclearn reproduce arm --trials 50`` six of 150 trials had
-        test NNCE above 1 without it (78.6, 12.6, 8.7, 3.5, 2.7, 2.1); with ridge=1e-10 the
-        same trials give 0.14, 0.024, 0.14, 0.016, 0.026, 0.019 and none exceeds 0.44.
+        First-stage fits whose ũ_ns carries less than this share of the energy Σ‖u‖²
+        are taken for the degenerate solution ũ → 0 and passed over (unless all are).
     random_state : int, RandomState instance or None, default=None
         Seeds k-means and the random starts.
 
@@ -127,10 +310,28 @@ class NullSpaceComponent(ActionEstimator):
     ----------
     basis_ : RadialBasis
         The fitted basis.
+    n_basis_, width_scale_ : int, float
+        The basis size and width used (the chosen ones when candidates were given).
+    candidates_ : list of (int, float)
+        The (n_basis, width_scale) combinations tried, in order.
+    selection_costs_ : ndarray of shape (n_candidates,)
+        ``validation_cost_`` of each candidate.
     weights_ : ndarray of shape (n_action, n_features)
         W.
     cost_ : float
-        Value of eq. ``learn-uns`` at ``weights_``.
+        Value of eq. (5) on the training data at ``weights_``.
+    ranks_ : ndarray of shape (n_folds,)
+        Rank k chosen in each fold.
+    validation_cost_ : float
+        Held-out cost of eq. (5) of the fold models at their chosen ranks, summed over
+        folds and divided by Σ‖u‖² (0 is perfect).
+    n_iter_ : int
+        Levenberg–Marquardt iterations run in the whole fit.
+    stop_reason_ : str
+        ``"rank_selected"`` when every fold's path was followed past its chosen rank (so
+        the choice was made by held-out cost, not by running out of stages), else
+        ``"max_rank"``; the final polish's reason is appended after a comma when the
+        paths were fitted on subsamples (more than ``PATH_SAMPLES`` rows per fold).
     n_features_in_ : int
         Number of state dimensions.
     n_action_ : int
@@ -148,29 +349,63 @@ class NullSpaceComponent(ActionEstimator):
         self,
         n_basis: int = 16,
         *,
-        coarse_basis: int | None = None,
         linear_features: bool = False,
         width_scale: float = 1.0,
+        n_folds: int = 5,
+        first_rcond: float = 1e-3,
+        growth: float = 1.3,
+        rcond: float = 1e-9,
         n_restarts: int = 5,
-        screen_iter: int = 5,
-        max_iter: int = 50,
+        screen_iter: int = 10,
+        max_iter: int = 10,
         min_energy: float = 0.01,
-        ridge: float = 1e-10,
         random_state=None,
     ):
-        self.min_energy = min_energy
-        self.ridge = ridge
         self.n_basis = n_basis
-        self.coarse_basis = coarse_basis
         self.linear_features = linear_features
         self.width_scale = width_scale
+        self.n_folds = n_folds
+        self.first_rcond = first_rcond
+        self.growth = growth
+        self.rcond = rcond
         self.n_restarts = n_restarts
         self.screen_iter = screen_iter
         self.max_iter = max_iter
+        self.min_energy = min_energy
         self.random_state = random_state
 
+    def _check_params(self) -> None:
+        for n_basis in _candidates(self.n_basis):
+            check_positive_int(n_basis, "n_basis")
+        for width in _candidates(self.width_scale):
+            if check_nonnegative_float(width, "width_scale") == 0:
+                raise ValueError("width_scale must be positive; got 0.")
+        check_positive_int(self.screen_iter, "screen_iter")
+        check_positive_int(self.max_iter, "max_iter")
+        check_nonnegative_float(self.n_restarts, "n_restarts")
+        check_nonnegative_float(self.min_energy, "min_energy")
+        if int(self.n_restarts) != self.n_restarts:
+            raise ValueError(f"n_restarts must be a whole number; got {self.n_restarts!r}.")
+        n_folds = check_positive_int(self.n_folds, "n_folds")
+        if n_folds < 2:
+            raise ValueError(f"n_folds must be at least 2; got {n_folds}.")
+        if check_nonnegative_float(self.growth, "growth") <= 1:
+            raise ValueError(f"growth must be above 1; got {self.growth!r}.")
+        for name in ("rcond", "first_rcond"):
+            value = check_nonnegative_float(getattr(self, name), name)
+            if not 0 < value < 1:
+                raise ValueError(f"{name} must lie in (0, 1); got {value!r}.")
+        if self.first_rcond < self.rcond:
+            raise ValueError(
+                f"first_rcond must be at least rcond; got first_rcond={self.first_rcond!r} "
+                f"and rcond={self.rcond!r}."
+            )
+
     def fit(self, X: ArrayLike, U: ArrayLike) -> NullSpaceComponent:
-        """Fit W by Levenberg–Marquardt on eq. ``learn-uns``.
+        """Fit W by Levenberg–Marquardt on eq. (5), with the rank chosen on held-out rows.
+
+        When ``n_basis`` or ``width_scale`` is a sequence, every combination is fitted
+        (with the same seed) and the one with the lowest ``validation_cost_`` is kept.
 
         Parameters
         ----------
@@ -182,138 +417,173 @@ class NullSpaceComponent(ActionEstimator):
         -------
         self
         """
-        n_basis = check_positive_int(self.n_basis, "n_basis")
-        n_restarts = int(check_nonnegative_float(self.n_restarts, "n_restarts"))
-        check_positive_int(self.screen_iter, "screen_iter")
-        check_nonnegative_float(self.min_energy, "min_energy")
-        check_nonnegative_float(self.ridge, "ridge")
-        if self.coarse_basis is not None:
-            check_nonnegative_float(self.coarse_basis, "coarse_basis")
-        check_positive_int(self.max_iter, "max_iter")
-        width_scale = check_nonnegative_float(self.width_scale, "width_scale")
-        if width_scale == 0:
-            raise ValueError("width_scale must be positive; got 0.")
+        self._check_params()
         X = check_matrix(X, "X")
         U = check_actions(U, "U")
         check_same_rows(X=X, U=U)
-        if X.shape[0] < n_basis:
+        sizes, widths = _candidates(self.n_basis), _candidates(self.width_scale)
+        if X.shape[0] < max(sizes):
             raise ValueError(
                 f"need at least as many samples as basis functions: got {X.shape[0]} samples "
-                f"and n_basis={n_basis}; lower n_basis or supply more data."
+                f"and n_basis={max(sizes)}; lower n_basis or supply more data."
+            )
+        if X.shape[0] < 2 * self.n_folds:
+            raise ValueError(
+                f"need at least two rows per fold: got {X.shape[0]} samples and "
+                f"n_folds={self.n_folds}; lower n_folds or supply more data."
             )
         rng = make_rng(self.random_state)
-        basis = RadialBasis(n_basis, width_scale=width_scale, linear_features=self.linear_features)
-        basis.fit(X, rng)
-        features = basis.transform(X)
+        grid = [(n_basis, width) for n_basis in sizes for width in widths]
+        if len(grid) == 1:
+            self._fit_one(X, U, *grid[0], rng)
+            self.selection_costs_ = np.array([self.validation_cost_])
+        else:
+            # every candidate sees the same seed, so that they differ only by the basis
+            seed = int(rng.integers(np.iinfo(np.int32).max))
+            fitted = []
+            for n_basis, width in grid:
+                candidate = copy.copy(self)
+                candidate.n_basis, candidate.width_scale = n_basis, width
+                candidate._fit_one(X, U, n_basis, width, make_rng(seed))
+                fitted.append(candidate)
+            costs = np.array([candidate.validation_cost_ for candidate in fitted])
+            best = fitted[int(np.argmin(costs))]
+            for name, value in vars(best).items():
+                if name.endswith("_") and not name.startswith("_"):
+                    setattr(self, name, value)
+            self.selection_costs_ = costs
+        self.candidates_ = grid
+        return self
+
+    def _fit_one(self, X, U, n_basis: int, width_scale: float, rng) -> None:
+        self.n_basis_, self.width_scale_ = n_basis, width_scale
+        # one BLAS thread throughout: the systems are small, and the same seed then gives
+        # the same model whatever the machine's thread count
+        with single_threaded_blas():
+            basis = RadialBasis(
+                n_basis, width_scale=width_scale, linear_features=self.linear_features
+            )
+            basis.fit(X, rng)
+            features = basis.transform(X)
+            self._fit_folds(features, U, rng)
         self.basis_ = basis
         self.n_features_in_ = X.shape[1]
         self.n_action_ = U.shape[1]
-        with single_threaded_blas():
-            self.weights_, self.cost_ = self._optimise(features, X, U, rng, n_restarts)
-        return self
 
-    def _optimise(
-        self,
-        features: NDArray[np.float64],
-        X: NDArray[np.float64],
-        U: NDArray[np.float64],
-        rng: np.random.Generator,
-        n_restarts: int,
-    ) -> tuple[NDArray[np.float64], float]:
-        # only the radial basis weights are penalised: appended linear features are global
-        # and do not run away where data are sparse
-        ridge = np.zeros((U.shape[1], features.shape[1]))
-        ridge[:, : self.n_basis] = self.ridge
-
-        def evaluate(weights: NDArray[np.float64]) -> StructuredResiduals:
-            return null_space_residuals(weights, features, U)
-
-        def fit_features(target: NDArray[np.float64]) -> NDArray[np.float64]:
-            return np.linalg.lstsq(features, target, rcond=None)[0].T
-
-        # starts are screened (and the coarse model fitted) on at most SCREEN_SAMPLES
-        # samples; only the winner is refined on all of them
-        subset = _screening_subset(len(U), rng)
-        X_screen, U_screen, F_screen = X[subset], U[subset], features[subset]
-
-        def evaluate_screen(weights: NDArray[np.float64]) -> StructuredResiduals:
-            return null_space_residuals(weights, F_screen, U_screen)
-
-        floor = 1e-20 * float(np.sum(U**2))
-        starts = [fit_features(U)]
-        n_coarse = self._coarse_basis()
-        if n_coarse:
-            # a model too coarse to fit u itself finds a consistent ũ_ns; its prediction,
-            # re-expressed in the fine basis, starts the fine fit near that solution
-            coarse = NullSpaceComponent(
-                n_coarse,
-                coarse_basis=0,
-                linear_features=self.linear_features,
-                width_scale=self.width_scale,
-                n_restarts=_COARSE_RESTARTS * n_restarts,
-                screen_iter=_COARSE_SCREEN * self.screen_iter,
-                max_iter=_COARSE_ITER * self.max_iter,
-                min_energy=self.min_energy,
-                ridge=self.ridge,
-                random_state=rng,
-            )
-            coarse.fit(X_screen, U_screen)
-            starts.append(fit_features(coarse.predict(X)))
-        scale = np.sqrt(np.mean(U**2, axis=0))[:, None]
-        for _ in range(n_restarts):
-            start = np.zeros_like(starts[0])
-            start[:, : self.n_basis] = scale * rng.standard_normal((U.shape[1], self.n_basis))
-            starts.append(start)
-        screened = [
-            minimise(
-                evaluate_screen,
-                F_screen,
-                start,
-                max_iter=self.screen_iter,
-                cost_floor=floor,
-                ridge=ridge * len(U_screen),
-            )
-            for start in starts
-        ]
-        best = self._choose(screened, F_screen, U_screen)[0]
-        refined = minimise(
-            evaluate,
-            features,
-            best,
-            max_iter=self.max_iter,
-            cost_floor=floor,
-            ridge=ridge * len(U),
+    # ------------------------------------------------------------------ fitting
+    def _fit_folds(self, features, U, rng) -> None:
+        n_samples = len(U)
+        stages = spectral_stages(
+            _Spectral(features, self._n_linear(features)),
+            self.first_rcond,
+            self.growth,
+            self.rcond,
         )
-        # the screened winner scored on all samples, penalty included (no iterations)
-        unrefined = minimise(evaluate, features, best, max_iter=0, ridge=ridge * len(U))
-        return self._choose([refined, unrefined], features, U)
+        start, n_iter = self._first_stage(features, U, stages[0], rng)
+        edges = np.linspace(0, n_samples, self.n_folds + 1).astype(int)
+        fold_weights, ranks, reasons, fold_costs = [], [], [], []
+        held_out_energy = []
+        subsampled = False
+        for lo, hi in zip(edges[:-1], edges[1:], strict=True):
+            train = np.r_[0:lo, hi:n_samples]
+            held = np.arange(lo, hi)
+            if len(train) > PATH_SAMPLES:
+                train = np.sort(rng.choice(train, PATH_SAMPLES, replace=False))
+                subsampled = True
+            if len(held) > VALIDATION_SAMPLES:
+                held = np.sort(rng.choice(held, VALIDATION_SAMPLES, replace=False))
+            F_held, U_held = features[held], U[held]
+            path = _Path(self, features[train], U[train], stages, start[train], (F_held, U_held))
+            costs = path.held_out_costs
+            best = int(np.argmin(costs))
+            # the chosen stage was given only ``max_iter`` iterations: refine it at its
+            # rank, and keep the refinement unless it does worse on the held-out block
+            refined = path.refine(best, _REFINE_ITER)
+            refined_cost = _cost(refined, F_held, U_held)
+            if refined_cost <= costs[best]:
+                weights, cost = refined, refined_cost
+            else:
+                weights, cost = path.weights[best], costs[best]
+            n_iter += path.n_iter
+            fold_weights.append(weights)
+            ranks.append(path.ranks[best])
+            reasons.append(
+                "max_rank" if best == len(path.weights) - 1 and path.complete else "rank_selected"
+            )
+            held_out_energy.append(float(np.sum(U_held**2)))
+            fold_costs.append(cost / max(held_out_energy[-1], 1e-300))
+        # a fold model whose held-out cost is far above the best fold's landed in another
+        # basin (measured on the linear toy policy: exact folds beside folds at 1e-3)
+        fold_costs_arr = np.array(fold_costs)
+        kept = fold_costs_arr <= _OUTLIER_FACTOR * np.min(fold_costs_arr)
+        weights = np.mean(np.array(fold_weights)[kept], axis=0)
+        reason = "max_rank" if "max_rank" in reasons else "rank_selected"
+        if subsampled:
+            # the paths saw subsets: polish the mean model on every row, at its rank
+            spectral = _Spectral(features, self._n_linear(features))
+            k = min(int(np.max(ranks)), spectral.rank())
+            polished = minimise(
+                lambda c: null_space_residuals(c, spectral.left[:, :k], U),
+                spectral.left[:, :k],
+                spectral.from_weights(weights, k),
+                max_iter=_POLISH_ITER,
+                ftol=1e-12,
+                xtol=1e-12,
+            )
+            weights = spectral.to_weights(polished.weights)
+            n_iter += polished.n_iter
+            reason += f", {polished.reason}"
+        self.weights_ = weights
+        self.cost_ = _cost(weights, features, U)
+        self.ranks_ = np.array(ranks)
+        self.fold_costs_ = fold_costs_arr
+        self.folds_kept_ = kept
+        energy = np.array(held_out_energy)
+        self.validation_cost_ = float(np.sum(fold_costs_arr * energy) / max(energy.sum(), 1e-300))
+        self.n_iter_ = n_iter
+        self.stop_reason_ = reason
 
-    def _choose(self, candidates, features, U):
+    def _n_linear(self, features) -> int:
+        return features.shape[1] - self.n_basis_ if self.linear_features else 0
+
+    def _first_stage(self, features, U, k, rng) -> tuple[NDArray[np.float64], int]:
+        """The coarse fit at rank k on every row, from several starts; returns ũ_ns.
+
+        The coarse problem has few parameters and few minima, so its starts are screened
+        once for all folds: the regression of U on the k leading directions and
+        ``n_restarts`` smooth random fields (weights at the scale of U).
+        """
+        rows = _screening_subset(len(U), rng)
+        spectral = _Spectral(features[rows], self._n_linear(features))
+        k = min(k, max(spectral.rank(), 1))
+        Z, U_rows = spectral.left[:, :k], U[rows]
+        starts = [U_rows.T @ Z]
+        scale = np.sqrt(np.mean(U**2, axis=0))[:, None]
+        for _ in range(int(self.n_restarts)):
+            smooth = scale * rng.standard_normal((U.shape[1], features.shape[1]))
+            starts.append(spectral.from_weights(smooth, k))
+        screened = [_fit_rank(spectral, k, U_rows, c, self.screen_iter) for c in starts]
+        best = self._choose(screened, Z, U_rows)
+        final = _fit_rank(spectral, k, U_rows, best.weights, 3 * self.max_iter)
+        n_iter = sum(r.n_iter for r in screened) + final.n_iter
+        return features @ spectral.to_weights(final.weights).T, n_iter
+
+    def _choose(self, candidates: list[LMResult], Z, U) -> LMResult:
         """The candidate with the lowest cost per unit of null-space energy.
 
-        As ũ shrinks along directions orthogonal to u, the cost of eq. ``learn-uns``
-        shrinks too: the raw cost prefers "almost no null-space motion" whenever the true
-        ũ_ns is not exactly representable (measured: sinusoidal toy policy, NNCE 0.95 with
-        the raw cost against 0.50 with this ratio). Comparing Σ r² / Σ ‖ũ‖² removes that
-        pull; candidates below ``min_energy`` of the action energy are passed over unless
-        every candidate is.
-
-        Parameters
-        ----------
-        candidates : list of (weights, cost)
+        As ũ shrinks along directions orthogonal to u, the cost of eq. (5) shrinks too: on
+        a coarse stage the raw cost can prefer "almost no null-space motion" to a
+        consistent but not exactly representable ũ_ns. Comparing Σ r² / Σ ‖ũ‖² removes
+        that pull; candidates below ``min_energy`` of the action energy are passed over
+        unless every candidate is.
         """
         threshold = self.min_energy * float(np.sum(U**2))
-        energies = [float(np.sum((features @ c[0].T) ** 2)) for c in candidates]
+        energies = [float(np.sum((Z @ c.weights.T) ** 2)) for c in candidates]
         valid = [i for i, e in enumerate(energies) if e >= threshold] or range(len(candidates))
-        best = min(valid, key=lambda i: candidates[i][1] / max(energies[i], 1e-300))
+        best = min(valid, key=lambda i: candidates[i].cost / max(energies[i], 1e-300))
         return candidates[best]
 
-    def _coarse_basis(self) -> int:
-        if self.coarse_basis is None:
-            n_coarse = int(round(np.sqrt(self.n_basis)))
-            return n_coarse if 2 <= n_coarse < self.n_basis else 0
-        return int(self.coarse_basis)
-
+    # --------------------------------------------------------------- prediction
     def predict(self, X: ArrayLike) -> NDArray[np.float64]:
         """Predict the null-space component ũ_ns(x).
 
@@ -328,6 +598,32 @@ class NullSpaceComponent(ActionEstimator):
         check_is_fitted(self, "weights_")
         X = check_matrix(X, "X", n_columns=self.n_features_in_)
         return self.basis_.transform(X) @ self.weights_.T
+
+    def score(self, X: ArrayLike, U: ArrayLike) -> float:
+        """Negative cost of eq. (5) on (X, U), normalised by N σ²_u (higher is better).
+
+        Needs no ground truth, so it can compare models on held-out data, for example
+        with :func:`sklearn.model_selection.cross_val_score` or ``GridSearchCV`` (use
+        folds of whole trajectories, e.g. ``KFold`` without shuffling on rows in
+        recording order: held-out rows next to training rows of the same trajectory
+        reward models that merely follow u).
+
+        Parameters
+        ----------
+        X : array-like of shape (n_samples, n_state)
+        U : array-like of shape (n_samples, n_action)
+
+        Returns
+        -------
+        float
+            −Σ_n r_n² / (N σ²_u), σ²_u the total variance of U; 0 is a perfect fit.
+        """
+        check_is_fitted(self, "weights_")
+        X = check_matrix(X, "X", n_columns=self.n_features_in_)
+        U = check_matrix(U, "U", n_columns=self.n_action_, min_rows=2)
+        check_same_rows(X=X, U=U)
+        cost = _cost(self.weights_, self.basis_.transform(X), U)
+        return -cost / (len(U) * total_variance(U))
 
     def decompose(
         self, X: ArrayLike, U: ArrayLike

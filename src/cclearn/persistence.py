@@ -99,6 +99,8 @@ def _params(estimator) -> dict:
             out[key] = None  # a generator's state is not kept; results are saved instead
         elif isinstance(value, np.integer):
             out[key] = int(value)
+        elif isinstance(value, (tuple, list, np.ndarray)):  # candidate values
+            out[key] = [v.item() if isinstance(v, np.generic) else v for v in value]
         else:
             out[key] = value
     return out
@@ -117,8 +119,16 @@ def _state(estimator, prefix: str, arrays: dict) -> dict:
     elif isinstance(estimator, NullSpaceComponent):
         arrays[prefix + "weights"] = estimator.weights_
         meta["basis"] = _basis_state(estimator.basis_, prefix + "basis/", arrays)
+        arrays[prefix + "ranks"] = estimator.ranks_
+        arrays[prefix + "selection_costs"] = estimator.selection_costs_
+        meta["candidates"] = [list(candidate) for candidate in estimator.candidates_]
         meta["scalars"] = {
+            "n_basis_": estimator.n_basis_,
+            "width_scale_": estimator.width_scale_,
             "cost_": estimator.cost_,
+            "validation_cost_": estimator.validation_cost_,
+            "n_iter_": estimator.n_iter_,
+            "stop_reason_": estimator.stop_reason_,
             "n_features_in_": estimator.n_features_in_,
             "n_action_": estimator.n_action_,
         }
@@ -133,6 +143,8 @@ def _state(estimator, prefix: str, arrays: dict) -> dict:
         meta["scalars"] = {
             "n_constraints_": estimator.n_constraints_,
             "rank_scale_": estimator.rank_scale_,
+            "n_iter_": estimator.n_iter_,
+            "stop_reason_": estimator.stop_reason_,
             "n_features_in_": estimator.n_features_in_,
             "n_action_": estimator.n_action_,
             "n_task_": estimator.n_task_,
@@ -166,7 +178,10 @@ def _from_state(meta: dict, prefix: str, arrays: dict, jacobian):
     cls = classes.get(name)
     if cls is None:
         raise ValueError(f"model file names an unknown estimator class {meta.get('class')!r}.")
-    params = dict(meta["params"])
+    params = {
+        key: tuple(value) if isinstance(value, list) else value
+        for key, value in meta["params"].items()
+    }
     if "jacobian" in params:
         params["jacobian"] = jacobian if params.get("kind") == "selection" else None
     estimator = cls(**params)
@@ -176,6 +191,9 @@ def _from_state(meta: dict, prefix: str, arrays: dict, jacobian):
         estimator._restore_state(meta, prefix, arrays, jacobian)
     elif cls is NullSpaceComponent:
         estimator.weights_ = arrays[prefix + "weights"]
+        estimator.ranks_ = arrays[prefix + "ranks"]
+        estimator.selection_costs_ = arrays[prefix + "selection_costs"]
+        estimator.candidates_ = [tuple(candidate) for candidate in meta["candidates"]]
         estimator.basis_ = _basis_from_state(meta["basis"], prefix + "basis/", arrays)
     elif cls is ConstraintModel:
         estimator.weights_ = arrays[prefix + "weights"]
@@ -193,6 +211,7 @@ def _from_state(meta: dict, prefix: str, arrays: dict, jacobian):
         estimator.constraint_ = _from_state(
             meta["constraint"], prefix + "constraint/", arrays, jacobian
         )
+        estimator._set_iterations()
     return estimator
 
 

@@ -178,6 +178,10 @@ class PolicyLearner(ActionEstimator):
         Samples left after dropping those with u_n ≈ 0.
     cost_ : float
         Mean squared residual (1/n) Σ_n (‖u_n‖ − û_nᵀ π̃(x_n))² on the samples used.
+    n_iter_ : int
+        Always 0: the fit is a direct (closed-form) solve.
+    stop_reason_ : str
+        Always ``"closed_form"``.
     n_features_in_ : int
         n_state.
     n_action_ : int
@@ -283,6 +287,7 @@ class PolicyLearner(ActionEstimator):
             self._fit_local(X_used, directions, norms, ridge)
         residuals = norms - np.einsum("ni,ni->n", directions, self._predict(X_used))
         self.cost_ = float(np.mean(residuals**2))
+        self.n_iter_, self.stop_reason_ = 0, "closed_form"
         return self
 
     def _receptive_fields(self, X: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -365,6 +370,7 @@ class PolicyLearner(ActionEstimator):
         centres = arrays[prefix + "basis/centres"]
         basis = RadialBasis(centres.shape[0], width_scale=meta["basis"]["width_scale"])
         basis.set_params(centres, meta["basis"]["width"])
+        self.n_iter_, self.stop_reason_ = 0, "closed_form"
         self.basis_ = basis
         if self.model == "rbf":
             self.weights_ = arrays[prefix + "weights"]

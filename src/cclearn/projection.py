@@ -17,7 +17,7 @@ from sklearn.utils.validation import check_is_fitted
 from ._base import ActionEstimator
 from ._validation import check_actions, check_choice, check_matrix, check_same_rows, make_rng
 from .constraints import ConstraintModel
-from .null_space import NullSpaceComponent
+from .null_space import NullSpaceComponent, _candidates
 
 __all__ = ["METHODS", "ProjectionLearner"]
 
@@ -32,18 +32,20 @@ class ProjectionLearner(ActionEstimator):
     ----------
     kind : {"state_dependent", "state_independent", "selection"}, default="state_dependent"
         Constraint model of step 2 (see :class:`ConstraintModel`).
-    n_basis : int, default=16
-        Radial basis functions of the null-space component (step 1).
+    n_basis : int or sequence of int, default=16
+        Radial basis functions of the null-space component (step 1); a sequence is
+        searched by held-out cost (see :class:`NullSpaceComponent`).
     constraint_basis : int or None, default=None
         Radial basis functions of a ``"state_dependent"`` constraint; ``None`` uses
-        ``n_basis``.
+        step 1's (chosen) number.
     objective, rank_objective, n_constraints, tol, jacobian
         Passed to :class:`ConstraintModel` (``objective`` and ``rank_objective`` are not
         used by the closed form; ``n_constraints``, ``tol`` and ``jacobian`` are).
     linear_features : bool, default=False
         Append x to the basis of step 1.
-    width_scale : float, default=1.0
-        Kernel width (both steps) as a multiple of the mean distance between centres.
+    width_scale : float or sequence of float, default=1.0
+        Kernel width (both steps) as a multiple of the mean distance between centres; a
+        sequence is searched in step 1 and its choice used in step 2 too.
     n_restarts : int, default=5
         Random restarts of step 1 (see :class:`NullSpaceComponent`).
     random_state : int, RandomState instance or None, default=None
@@ -60,6 +62,10 @@ class ProjectionLearner(ActionEstimator):
         Fitted step 2.
     n_constraints_ : int
         S.
+    n_iter_ : int
+        Levenberg–Marquardt iterations of both steps.
+    stop_reason_ : str
+        ``"step 1: …; step 2: …"``, the ``stop_reason_`` of each step.
     n_features_in_ : int
     n_action_ : int
     """
@@ -105,28 +111,32 @@ class ProjectionLearner(ActionEstimator):
             random_state=int(seeds[0]),
         )
         check_choice(self.method, "method", METHODS)
+        # with candidate bases for step 1, step 2 is checked with the first candidate and
+        # given the chosen one once step 1 is fitted (see fit)
+        n_basis = _candidates(self.n_basis)[0]
+        width_scale = _candidates(self.width_scale)[0]
         if self.method == "closed_form":
             from .closed_form import ClosedFormConstraint
 
             closed_form = ClosedFormConstraint(
                 self.kind,
-                self.n_basis if self.constraint_basis is None else self.constraint_basis,
+                n_basis if self.constraint_basis is None else self.constraint_basis,
                 n_constraints=self.n_constraints,
                 tol=self.tol,
                 jacobian=self.jacobian,
-                width_scale=self.width_scale,
+                width_scale=width_scale,
                 random_state=int(seeds[1]),
             )
             return null_space, closed_form
         constraint = ConstraintModel(
             self.kind,
-            self.n_basis if self.constraint_basis is None else self.constraint_basis,
+            n_basis if self.constraint_basis is None else self.constraint_basis,
             objective=self.objective,
             rank_objective=self.rank_objective,
             n_constraints=self.n_constraints,
             tol=self.tol,
             jacobian=self.jacobian,
-            width_scale=self.width_scale,
+            width_scale=width_scale,
             random_state=int(seeds[1]),
         )
         return null_space, constraint
@@ -150,14 +160,24 @@ class ProjectionLearner(ActionEstimator):
         # parameters of step 2 are checked before the (longer) step 1 runs
         constraint._check_params()
         null_space.fit(X, U)
+        if self.constraint_basis is None:
+            constraint.n_basis = null_space.n_basis_
+        constraint.width_scale = null_space.width_scale_
         U_ts, U_ns = null_space.decompose(X, U)
         constraint.fit(X, U_ns, U_ts)
         self.null_space_ = null_space
         self.constraint_ = constraint
         self.n_constraints_ = constraint.n_constraints_
+        self._set_iterations()
         self.n_features_in_ = X.shape[1]
         self.n_action_ = U.shape[1]
         return self
+
+    def _set_iterations(self) -> None:
+        self.n_iter_ = self.null_space_.n_iter_ + self.constraint_.n_iter_
+        self.stop_reason_ = (
+            f"step 1: {self.null_space_.stop_reason_}; step 2: {self.constraint_.stop_reason_}"
+        )
 
     def predict_projection(self, X: ArrayLike) -> NDArray[np.float64]:
         """Predict Ñ(x), shape (n_samples, n_action, n_action)."""
