@@ -27,6 +27,7 @@ def _assert_projection(N, rank):
 CONSTANT_CASES = [(q, s) for q in range(2, 7) for s in range(q)]
 
 
+@pytest.mark.filterwarnings("ignore::cclearn.IdentifiabilityWarning")  # S = 0 cases warn
 @pytest.mark.parametrize("with_task", [True, False])
 @pytest.mark.parametrize(("n_action", "n_constraints"), CONSTANT_CASES)
 def test_constant_constraints_are_recovered_exactly(n_action, n_constraints, with_task):

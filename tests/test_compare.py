@@ -49,7 +49,7 @@ def test_layout(content):
     assert len(keys) == 2 * 2 * 2 + 2 * 2 * 2  # (problems × models) × sources × methods
     for _, value in _entries(content):
         for metric in ("nppe", "npoe", "seconds"):
-            assert set(value[metric]) == {"mean", "sd"}
+            assert set(value[metric]) == {"mean", "sd", "median", "failed"}
             assert value[metric]["mean"] >= 0
         assert len(value["n_constraints"]) == 2
         assert 0.0 <= value["s_correct"] <= 1.0

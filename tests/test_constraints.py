@@ -29,6 +29,7 @@ VARYING_CASES = [
 ]
 
 
+@pytest.mark.filterwarnings("ignore::cclearn.IdentifiabilityWarning")  # S = 0 cases warn
 @pytest.mark.parametrize(("n_action", "n_constraints"), CONSTANT_CASES)
 def test_constant_constraints_of_known_rank(n_action, n_constraints):
     data = make_synthetic(200, n_action, n_constraints, random_state=10 * n_action + n_constraints)
@@ -41,6 +42,7 @@ def test_constant_constraints_of_known_rank(n_action, n_constraints):
     assert np.max(subspace_distance(data.A, model.predict_constraint(data.X))) < 1e-6
 
 
+@pytest.mark.filterwarnings("ignore::cclearn.IdentifiabilityWarning")  # S = 0 cases warn
 @pytest.mark.parametrize(("n_action", "n_constraints"), VARYING_CASES)
 def test_state_dependent_constraints_of_known_rank(n_action, n_constraints):
     data = make_synthetic(
@@ -85,6 +87,7 @@ def test_fixed_number_of_constraints_and_trace():
     assert_allclose(trace, auto.rank_trace_["ns"] + auto.rank_trace_["ts"])
 
 
+@pytest.mark.filterwarnings("ignore::cclearn.IdentifiabilityWarning")  # S = 0 cases warn
 def test_zero_constraints_and_full_null_space():
     data = make_synthetic(100, 3, 0, random_state=1)
     model = ConstraintModel("state_dependent", n_basis=5, random_state=0)

@@ -32,7 +32,9 @@ def _load(folder, name):
 
 
 def _is_summary(entry) -> bool:
-    return set(entry) == {"mean", "sd"} and all(isinstance(v, float) for v in entry.values())
+    return set(entry) == {"mean", "sd", "median", "failed"} and all(
+        isinstance(v, float) for v in entry.values()
+    )
 
 
 def test_trial_seeds_are_independent_of_the_number_of_jobs_and_reproducible():
@@ -45,8 +47,19 @@ def test_trial_seeds_are_independent_of_the_number_of_jobs_and_reproducible():
 
 
 def test_summarise_uses_the_sample_standard_deviation():
-    assert summarise([1.0, 3.0]) == {"mean": 2.0, "sd": pytest.approx(np.sqrt(2.0))}
-    assert summarise([5.0]) == {"mean": 5.0, "sd": 0.0}
+    assert summarise([1.0, 3.0]) == {
+        "mean": 2.0,
+        "sd": pytest.approx(np.sqrt(2.0)),
+        "median": 2.0,
+        "failed": 0.0,
+    }
+    assert summarise([5.0]) == {"mean": 5.0, "sd": 0.0, "median": 5.0, "failed": 0.0}
+
+
+def test_summarise_counts_trials_far_above_the_median_as_failed():
+    assert summarise([1.0, 1.2, 0.9, 50.0])["failed"] == 0.25
+    # rounding-level errors never count as failures
+    assert summarise([1e-30, 1e-31, 1e-20, 2e-30])["failed"] == 0.0
 
 
 def test_toy_layout_and_accuracy(tmp_path):
@@ -56,13 +69,17 @@ def test_toy_layout_and_accuracy(tmp_path):
     assert content["trials"] == 2 and content["seed"] == 0
     assert isinstance(content["seconds"], float)
     for policy in ("linear", "limit_cycle", "sinusoidal"):
-        entry = content[policy]
-        assert all(_is_summary(entry[metric]) for metric in ("nnce", "nppe", "npoe"))
-        assert len(entry["n_constraints"]) == 2
-        assert all(isinstance(s, int) for s in entry["n_constraints"])
-    assert content["linear"]["nnce"]["mean"] < 1e-8
-    assert content["limit_cycle"]["nppe"]["mean"] < 1e-2
-    assert content["limit_cycle"]["n_constraints"] == [1, 1]
+        for variant in toy.VARIANTS:
+            entry = content[policy][variant]
+            assert all(_is_summary(entry[metric]) for metric in ("nnce", "nppe", "npoe"))
+            assert len(entry["n_constraints"]) == 2
+            assert all(isinstance(s, int) for s in entry["n_constraints"])
+    assert content["linear"]["refined"]["nnce"]["mean"] < 1e-8
+    assert content["limit_cycle"]["refined"]["nppe"]["mean"] < 1e-2
+    assert content["limit_cycle"]["refined"]["n_constraints"] == [1, 1]
+    # with its basis selected, the sinusoidal policy is learnt (16 RBFs cannot fit it)
+    assert content["sinusoidal"]["selected"]["n_constraints"] == [1, 1]
+    assert content["sinusoidal"]["selected"]["nppe"]["mean"] < 1e-2
     table = (tmp_path / "toy.md").read_text()
     # the paper's 0.08 × 10⁻² beside ours, as a raw number
     assert "0.0008 ± 0.0002" in table
@@ -77,22 +94,25 @@ def test_toy_trials_do_not_depend_on_the_number_of_jobs(tmp_path):
 def test_arm_layout_and_accuracy(tmp_path):
     arm.run(tmp_path, trials=2, jobs=2, **ARM_SMALL, progress=False)
     content = _load(tmp_path, "arm")
-    assert content["trials"] == 2
+    assert content["trials"] == 2 and content["dt"] == 0.05
     for constraint in ("xz", "xtheta", "ztheta"):
-        entry = content[constraint]
-        assert _is_summary(entry["nnce"])
-        for method in ("alpha", "lambda"):
-            assert _is_summary(entry[method]["nppe"]) and _is_summary(entry[method]["npoe"])
-            assert len(entry["n_constraints"][method]) == 2
-        per_trial = entry["per_trial"]
-        assert len(per_trial["nnce"]) == len(per_trial["lambda"]["nppe"]) == 2
-        assert np.mean(per_trial["lambda"]["nppe"]) == pytest.approx(
-            entry["lambda"]["nppe"]["mean"]
-        )
-        # step 1 occasionally fails on so little data (then S and Λ are wrong), so the
-        # bound is on the better trial: a broken learner fails both
-        assert min(per_trial["lambda"]["nppe"]) < 0.5
-        assert min(per_trial["nnce"]) < 0.5
+        for variant in arm.VARIANTS:
+            entry = content[constraint][variant]
+            assert _is_summary(entry["nnce"])
+            for method in ("alpha", "lambda"):
+                assert _is_summary(entry[method]["nppe"]) and _is_summary(entry[method]["npoe"])
+                assert len(entry["n_constraints"][method]) == 2
+            per_trial = entry["per_trial"]
+            assert len(per_trial["nnce"]) == len(per_trial["lambda"]["nppe"]) == 2
+            assert np.mean(per_trial["lambda"]["nppe"]) == pytest.approx(
+                entry["lambda"]["nppe"]["mean"]
+            )
+            # a broken learner fails both trials
+            assert min(per_trial["lambda"]["nppe"]) < 0.5
+            assert min(per_trial["nnce"]) < 0.5
+        # the refinement uses u itself: learn Λ gets far better than from ũ_ns alone
+        refined = content[constraint]["refined"]["lambda"]["nppe"]["median"]
+        assert refined <= content[constraint]["paper"]["lambda"]["nppe"]["median"]
     assert "learn Λ" in (tmp_path / "arm.md").read_text()
 
 

@@ -263,8 +263,9 @@ def test_arm_reaches_targets_in_constrained_coordinates(arm_datasets):
         final_error = np.linalg.norm(
             arm.forward_kinematics(data.info["final_states"]) @ rows.T - targets, axis=1
         )
-        # Ideal first-order decay with K dt = 0.1 over 50 steps gives 0.9**50 ≈ 0.005.
-        assert np.all(final_error < 0.02 * start_error)
+        # Ideal first-order decay with K dt = 0.05 over 50 steps gives 0.95**50 ≈ 0.077.
+        assert np.all(final_error < 0.1 * start_error)
+        assert np.median(final_error / start_error) == pytest.approx(0.95**50, rel=0.2)
 
 
 def test_arm_dataset_layout(arm_datasets):

@@ -11,6 +11,7 @@ Formulation" (2016).
 """
 
 from . import metrics, recordings
+from ._step2 import IdentifiabilityWarning
 from .closed_form import CLOSED_FORM_KINDS, ClosedFormConstraint
 from .constraints import KINDS, ConstraintModel
 from .null_space import NullSpaceComponent
@@ -26,6 +27,7 @@ __all__ = [
     "CLOSED_FORM_KINDS",
     "ClosedFormConstraint",
     "ConstraintModel",
+    "IdentifiabilityWarning",
     "KINDS",
     "NullSpaceComponent",
     "OBJECTIVES",

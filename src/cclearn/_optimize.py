@@ -209,6 +209,7 @@ def minimise(
     ftol: float = 1e-10,
     xtol: float = 1e-10,
     cost_floor: float = 0.0,
+    system: Callable[[StructuredResiduals], tuple[NDArray, NDArray]] | None = None,
 ) -> LMResult:
     """Minimise ``Σ residuals²`` over a weight matrix by Levenberg–Marquardt.
 
@@ -234,6 +235,10 @@ def minimise(
     cost_floor : float, default=0
         Stop as soon as the cost is at or below this value (a zero-residual problem
         otherwise creeps towards 0 in ever smaller relative steps).
+    system : callable, optional
+        Maps the evaluated residuals to (JᵀJ, Jᵀr) when the Jacobian is not the plain
+        per-sample product that :func:`gauss_newton_system` assumes (used by
+        :mod:`cclearn.refine`, whose residuals are projected across samples).
 
     Returns
     -------
@@ -250,7 +255,10 @@ def minimise(
     for iteration in range(max_iter):
         if cost <= cost_floor:
             return LMResult(weights, cost, iteration, "cost_floor")
-        hessian, gradient = gauss_newton_system(current, features)
+        if system is None:
+            hessian, gradient = gauss_newton_system(current, features)
+        else:
+            hessian, gradient = system(current)
         diagonal = np.diag(hessian)
         running_diagonal = (
             diagonal.copy() if running_diagonal is None else np.maximum(running_diagonal, diagonal)

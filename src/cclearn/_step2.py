@@ -4,6 +4,7 @@ user's Jacobian function, and the (X, ũ_ns, ũ_ts) they are fitted on."""
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable, Sequence
 
 import numpy as np
@@ -21,10 +22,14 @@ from ._validation import (
 
 __all__ = [
     "KINDS",
+    "NO_TASK_VARIATION",
     "ConstraintPredictions",
+    "IdentifiabilityWarning",
     "call_jacobian",
     "check_common_params",
     "check_components",
+    "task_variation",
+    "warn_if_unidentifiable",
 ]
 
 #: Constraint models shared by both step-2 estimators.
@@ -160,3 +165,96 @@ class ConstraintPredictions:
         """
         rows = self._rows(X)
         return np.eye(self.n_action_) - np.einsum("nsq,nsr->nqr", rows, rows)
+
+
+class IdentifiabilityWarning(UserWarning):
+    """The data cannot identify the number of constraints S; the message says why."""
+
+
+#: Below this share of the action energy Σ‖u‖², the part of ũ_ts that varies between
+#: demonstrations at the same state is taken for absent (see :func:`task_variation`).
+NO_TASK_VARIATION = 5e-4
+
+
+def task_variation(features: NDArray[np.float64], U_ts: NDArray[np.float64]) -> NDArray:
+    """The part of ũ_ts that is not a function of the state: ũ_ts − Π_β ũ_ts.
+
+    Π_β is the least-squares projection onto the span of the features β(x_n) (per action
+    column, over the samples). What remains is the task motion that differs between
+    demonstrations passing through the same states, which is what tells a constraint apart
+    from null-space motion: any smooth part of ũ_ts could equally be null-space motion that
+    eq. ``learn-uns`` left out of ũ_ns (with two or more free directions that equation is
+    exactly solved by every ũ = P(x) u_ns, P a projection onto part of the null space).
+
+    Parameters
+    ----------
+    features : ndarray of shape (n_samples, n_features)
+    U_ts : ndarray of shape (n_samples, n_action)
+
+    Returns
+    -------
+    ndarray of shape (n_samples, n_action)
+    """
+    left, values, _ = np.linalg.svd(features, full_matrices=False)
+    basis = left[:, values > 1e-10 * values[0]] if values.size and values[0] > 0 else left[:, :0]
+    return U_ts - basis @ (basis.T @ U_ts)
+
+
+def warn_if_unidentifiable(
+    U: NDArray[np.float64],
+    energy_variation: float,
+    first_row: NDArray[np.float64] | None,
+    tol: float,
+) -> str | None:
+    """Warn (:class:`IdentifiabilityWarning`) when the task part cannot reveal S.
+
+    Parameters
+    ----------
+    U : ndarray of shape (n_samples, n_action)
+        The actions u = ũ_ns + ũ_ts.
+    energy_variation : float
+        Σ‖ũ_ts − Π_β ũ_ts‖², the task motion that varies between demonstrations; below
+        ``NO_TASK_VARIATION`` × Σ‖u‖² it is taken for absent.
+    first_row : ndarray of shape (n_samples, n_action) or None
+        The first constraint vector fitted (None if none was).
+    tol : float
+        The estimator's ``tol``: a direction carrying at most this share of Σ‖u‖² (a
+        constant one, or ``first_row``) is one that u never moves along, as under a
+        constraint with b = 0; otherwise u moves in every direction.
+
+    Returns
+    -------
+    str or None
+        The reason given (``"no task part"`` or ``"task part fixed by the state"``), or None
+        when no warning was raised.
+    """
+    energy_u = float(np.sum(U**2))
+    if energy_variation > NO_TASK_VARIATION * energy_u:
+        return None
+    share = energy_variation / max(energy_u, 1e-300)
+    quiet = float(np.linalg.eigvalsh(U.T @ U)[0])
+    if first_row is not None:
+        quiet = min(quiet, float(np.sum(np.einsum("nq,nq->n", first_row, U) ** 2)))
+    if quiet <= tol * energy_u:
+        reason = "no task part"
+        message = (
+            "S is not identifiable from these data (no task part): the actions never move "
+            f"along some direction, yet only {share:.2g} of their energy varies between "
+            "demonstrations, as if b = 0. Eq. learn-n-with-tasks then has no task term to "
+            "reward a constraint. For data with b = 0, fit the constraint on U alone without "
+            "U_ts (ConstraintModel(...).fit(X, U) or ClosedFormConstraint, with tol set from "
+            "the noise level, as `cclearn fit --positions` does), or give n_constraints."
+        )
+    else:
+        reason = "task part fixed by the state"
+        message = (
+            "S is not identifiable from these data (task part fixed by the state): only "
+            f"{share:.2g} of the action energy varies between demonstrations through the "
+            "same states, so u is one smooth function of the state. Either there is no "
+            "constraint, or its task part b(x) is the same function of the state in every "
+            "demonstration, which eq. learn-uns cannot tell from null-space motion (S = 0 "
+            "comes out either way). Record demonstrations whose task targets differ (e.g. a "
+            "target drawn per trajectory) through the same states, or give n_constraints."
+        )
+    warnings.warn(message, IdentifiabilityWarning, stacklevel=3)
+    return reason

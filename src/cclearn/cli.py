@@ -503,8 +503,7 @@ def fit(
     )
     click.echo(f"constraints found: {model.n_constraints_}")
     if method == "iterative":
-        threshold = constraint.tol * constraint.rank_scale_
-        rule = f"S grows while {constraint.rank_objective!r} rises by at most {threshold:.4g}"
+        rule = constraint.rank_rule_
     else:
         rule = "S is the smallest minimiser of 'combined'"
     click.echo(f"rank trace (objectives for S = 0, 1, ...; {rule}):")
@@ -660,6 +659,7 @@ def _reproduce_names() -> list[str]:
     return [
         "toy",
         "arm",
+        "arm-dt0.1",
         "rank",
         "sweep-size",
         "sweep-noise",
@@ -699,7 +699,8 @@ def _reproduce_names() -> list[str]:
 def reproduce(experiment: str, trials: int, seed: int, jobs: int, out_dir: Path) -> None:
     """Reproduce a table or figure of the paper (§4), or all of them.
 
-    toy: Table 1; arm: Table 2; rank: Fig. 4; sweep-size and sweep-noise: Fig. 6;
+    toy: Table 1; arm: Table 2 (arm-dt0.1: the same with the arm simulated at dt 0.1 s
+    instead of 0.05 s); rank: Fig. 4; sweep-size and sweep-noise: Fig. 6;
     trajectories: Fig. 7; adapt: a learnt constraint and policy carried to a new
     constraint and a new task (§2); compare: the iterative against the closed-form
     constraint estimator. Writes DIR/<name>.json, DIR/<name>.md (the paper's values

@@ -95,6 +95,8 @@ from ._step2 import (
     call_jacobian,
     check_common_params,
     check_components,
+    task_variation,
+    warn_if_unidentifiable,
 )
 from ._validation import (
     check_matrix,
@@ -294,9 +296,27 @@ class ClosedFormConstraint(ConstraintPredictions, ActionEstimator):
                 f"n_constraints must be at most {max_constraints} here; got {self.n_constraints}."
             )
 
+        # the task terms use the part of ũ_ts that varies between demonstrations at the
+        # same state (see ConstraintModel and cclearn._step2.task_variation)
+        variation = U_ts  # ``"selection"``: raw ũ_ts and the smallest minimiser, as before
+        if U_ts is not None and self.kind != "selection":
+            if self.kind == "state_dependent":
+                smooth = regressors
+            else:
+                try:
+                    child = rng.spawn(1)[0]
+                except (AttributeError, TypeError, ValueError):
+                    child = np.random.default_rng(0)
+                smooth = (
+                    RadialBasis(min(self.n_basis, n_samples), width_scale=self.width_scale)
+                    .fit(X, child)
+                    .transform(X)
+                )
+            with single_threaded_blas():
+                variation = task_variation(smooth, U_ts)
         with single_threaded_blas():  # small dense problems: BLAS threads only cost here
             components, weights, spectrum = self._candidates(
-                regressors, U_ns, U_ts, energy_ns, n_action, shape
+                regressors, U_ns, variation, energy_ns, n_action, shape
             )
         self.components_ = components
         self.component_weights_ = weights
@@ -307,13 +327,23 @@ class ClosedFormConstraint(ConstraintPredictions, ActionEstimator):
         s_max = min(len(components), max_constraints)
         with single_threaded_blas():
             rows = self._nested_rows(regressors, s_max)
-        trace = _objective_trace(rows, U_ns, U_ts)
+        trace = _objective_trace(rows, U_ns, variation)
         scale = energy_ns + energy_ts
+        self.identifiability_ = None
         if self.n_constraints is not None:
             n_constraints = int(self.n_constraints)
-        elif U_ts is not None:
+        elif U_ts is not None and self.kind == "selection":
             combined = trace["combined"]
             n_constraints = int(np.flatnonzero(combined <= combined.min() + _TIE * scale)[0])
+        elif U_ts is not None:
+            # a row is kept while it lowers eq. learn-n-with-tasks by more than tol times
+            # the task variation Σ‖ũ_ts^⊥‖² (ConstraintModel's rule)
+            scale = float(np.sum(variation**2))
+            falls = np.diff(trace["combined"]) < -self.tol * scale - _TIE * (energy_ns + energy_ts)
+            n_constraints = int(np.argmin(falls)) if not falls.all() else len(falls)
+            self.identifiability_ = warn_if_unidentifiable(
+                U_ns + U_ts, scale, rows[:, 0] if rows.shape[1] else None, float(self.tol)
+            )
         else:
             growth = np.diff(trace["ns"]) > self.tol * energy_ns
             n_constraints = int(np.argmax(growth)) if growth.any() else s_max
@@ -427,6 +457,7 @@ class ClosedFormConstraint(ConstraintPredictions, ActionEstimator):
             "scalars": {
                 "n_constraints_": int(self.n_constraints_),
                 "rank_scale_": float(self.rank_scale_),
+                "identifiability_": self.identifiability_,
                 "n_features_in_": int(self.n_features_in_),
                 "n_action_": int(self.n_action_),
                 "n_task_": int(self.n_task_),

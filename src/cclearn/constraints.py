@@ -13,9 +13,16 @@ S                   ``n_constraints_``
 
 Algorithm 1: vectors are fitted one at a time, each orthogonal to those before it, by
 Levenberg–Marquardt on the chosen objective (eq. ``learn-n-uns`` by default, as in the
-paper); the s-th vector is kept only while adding it does not increase the rank objective
-(eq. ``learn-n-with-tasks`` by default) by more than ``tol`` times the total energy
-Σ‖ũ_ns‖² + Σ‖ũ_ts‖².
+paper); the s-th vector is kept only if it lowers eq. ``learn-n-with-tasks`` by more than
+``tol`` × Σ‖ũ_ts^⊥‖², where ũ_ts^⊥ = ũ_ts − Π_β ũ_ts is the part of ũ_ts that is not a
+function of the state (it varies between demonstrations through the same states) and
+replaces ũ_ts in the task terms. Only that part tells a constraint from null-space motion:
+with two or more free directions eq. ``learn-uns`` is solved exactly by every
+ũ = P(x) u_ns (P a projection onto part of the null space), and the smooth rest of u_ns
+then sits in ũ_ts, where on raw ũ_ts it made the paper's rule add spurious vectors. Kind
+``"selection"``, data without ũ_ts (b = 0) and the one-term rank objectives keep the rule
+"grows by at most ``tol`` × Σ‖ũ_ns‖² + Σ‖ũ_ts‖²". When the varying part is negligible an
+:class:`~cclearn.IdentifiabilityWarning` names the reason.
 """
 
 from __future__ import annotations
@@ -47,6 +54,8 @@ from ._step2 import (
     call_jacobian,
     check_common_params,
     check_components,
+    task_variation,
+    warn_if_unidentifiable,
 )
 from ._validation import (
     check_choice,
@@ -102,11 +111,11 @@ class ConstraintModel(ConstraintPredictions, ActionEstimator):
     n_constraints : int or None, default=None
         Fix S instead of choosing it.
     tol : float, default=1e-2
-        A vector is kept while the rank objective grows by at most ``tol`` times the total
-        energy Σ‖ũ_ns‖² + Σ‖ũ_ts‖². Noise in ũ makes a true constraint cost a little under
-        eq. ``learn-n-uns``; with a task part this is outweighed by the drop in eq.
-        ``learn-n-uts``, but data with b = 0 need ``tol`` above the share of noise energy
-        along one direction.
+        With ``U_ts`` (kinds ``state_*``, rank objective ``"combined"``): a vector is kept
+        only if it lowers the rank objective by more than ``tol`` × Σ‖ũ_ts^⊥‖², the task
+        variation (see the module notes). Otherwise a vector is kept while the rank
+        objective grows by at most ``tol`` times the total energy Σ‖ũ_ns‖² + Σ‖ũ_ts‖²;
+        data with b = 0 need ``tol`` above the share of noise energy along one direction.
     jacobian : callable or None, default=None
         For ``"selection"``: maps states (n, n_state) to Jacobians (n, n_task, n_action).
     linear_features : bool, default=False
@@ -140,7 +149,13 @@ class ConstraintModel(ConstraintPredictions, ActionEstimator):
         Values of ``"ns"``, ``"ts"`` and ``"combined"`` objectives for S = 0, 1, … tried;
         the last entry is the rejected vector unless S reached its maximum or was fixed.
     rank_scale_ : float
-        Σ‖ũ_ns‖² + Σ‖ũ_ts‖², the unit of ``tol``.
+        The unit of ``tol``: Σ‖ũ_ts^⊥‖² under the task-variation rule, else
+        Σ‖ũ_ns‖² + Σ‖ũ_ts‖². The ``"ts"`` entries of ``rank_trace_`` use ũ_ts^⊥ too.
+    rank_rule_ : str
+        The rule that chose S, in words.
+    identifiability_ : str or None
+        The reason of an :class:`~cclearn.IdentifiabilityWarning` raised by the fit
+        (``"no task part"`` or ``"task part fixed by the state"``), else None.
     n_iter_ : int
         Levenberg–Marquardt iterations run in the whole fit (every start and vector).
     stop_reason_ : str
@@ -206,6 +221,21 @@ class ConstraintModel(ConstraintPredictions, ActionEstimator):
     def _jacobians(self, X: NDArray[np.float64], n_action: int, n_task: int | None):
         return call_jacobian(self.jacobian, X, n_action, n_task)
 
+    def _smooth_features(self, X: NDArray[np.float64], rng: np.random.Generator) -> NDArray:
+        """β(x) of ``n_basis`` RBFs for the constant kinds, used only to split ũ_ts into its
+        smooth and varying parts; seeded by a child of ``rng``, so that the rest of the fit
+        draws the same numbers as without it."""
+        try:
+            child = rng.spawn(1)[0]
+        except (AttributeError, TypeError, ValueError):  # a generator without a seed sequence
+            child = np.random.default_rng(0)
+        basis = RadialBasis(
+            min(self.n_basis, X.shape[0]),
+            width_scale=self.width_scale,
+            linear_features=self.linear_features,
+        )
+        return basis.fit(X, child).transform(X)
+
     # ------------------------------------------------------------------ fitting
     def fit(self, X: ArrayLike, U_ns: ArrayLike, U_ts: ArrayLike | None = None) -> ConstraintModel:
         """Fit the constraint vectors and choose their number.
@@ -258,21 +288,44 @@ class ConstraintModel(ConstraintPredictions, ActionEstimator):
                 f"n_constraints must be at most {max_constraints} here; got {self.n_constraints}."
             )
 
+        # the task terms use the part of ũ_ts that varies between demonstrations at the
+        # same state (see the module notes); without U_ts they are zero
+        # (``"selection"`` keeps raw ũ_ts and the tolerance rule: Λ J(x) is not a smooth
+        # field that the split could be made in, and the arm's rule is unchanged)
+        variation = U_ts
+        if U_ts is not None and self.kind != "selection":
+            smooth = features if self.kind == "state_dependent" else self._smooth_features(X, rng)
+            with single_threaded_blas():
+                variation = task_variation(smooth, U_ts)
+        strict = (
+            U_ts is not None and self.kind != "selection" and self.rank_objective == "combined"
+        )
+        if strict:
+            unit = float(np.sum(variation**2))
+        else:
+            unit = energy_ns + energy_ts
+
         previous = np.zeros((n_samples, 0, n_action))
         rows = np.zeros((0, n_task))
-        weights, frames, terms = [], [], [objective_terms(previous, U_ns, U_ts)]
-        scale = energy_ns + energy_ts
+        weights, frames, terms = [], [], [objective_terms(previous, U_ns, variation)]
         n_tries = max_constraints if self.n_constraints is None else self.n_constraints
         self._n_iter, self._reasons = 0, []
+        first_row = None
         for _ in range(n_tries):
             with single_threaded_blas():
                 theta, frame, row, alpha = self._fit_vector(
-                    features, previous, rows, jacobians, U_ns, U_ts, rng, 1e-20 * scale
+                    features, previous, rows, jacobians, U_ns, variation, rng, 1e-20 * unit
                 )
+            if first_row is None:
+                first_row = alpha
             candidate = np.concatenate([previous, alpha[:, None, :]], axis=1)
-            terms.append(objective_terms(candidate, U_ns, U_ts))
-            growth = terms[-1][self.rank_objective] - terms[-2][self.rank_objective]
-            if self.n_constraints is None and growth > self.tol * scale:
+            terms.append(objective_terms(candidate, U_ns, variation))
+            change = terms[-1][self.rank_objective] - terms[-2][self.rank_objective]
+            # with a task part: keep a_s only if it lowers eq. learn-n-with-tasks by more
+            # than tol × Σ‖ũ_ts^⊥‖²; otherwise (b = 0, or the one-term objectives of
+            # Fig. 4): while the objective grows by at most tol × its unit
+            stop = change >= -self.tol * unit if strict else change > self.tol * unit
+            if self.n_constraints is None and stop:
                 break
             previous = candidate
             weights.append(theta)
@@ -292,7 +345,19 @@ class ConstraintModel(ConstraintPredictions, ActionEstimator):
         if self.kind == "selection":
             self.selection_ = rows
         self.rank_trace_ = {name: np.array([t[name] for t in terms]) for name in OBJECTIVES}
-        self.rank_scale_ = scale
+        self.rank_scale_ = unit
+        self.rank_rule_ = (
+            f"a vector is kept while it lowers {self.rank_objective!r} by more than "
+            f"{self.tol * unit:.4g} (tol x the task variation)"
+            if strict
+            else f"a vector is kept while {self.rank_objective!r} rises by at most "
+            f"{self.tol * unit:.4g} (tol x the energy)"
+        )
+        self.identifiability_ = None
+        if self.n_constraints is None and strict:
+            self.identifiability_ = warn_if_unidentifiable(
+                U_ns + U_ts, float(np.sum(variation**2)), first_row, float(self.tol)
+            )
         self.n_iter_ = self._n_iter
         self.stop_reason_ = summarise_reasons(self._reasons)
         del self._n_iter, self._reasons
@@ -384,16 +449,29 @@ class ConstraintModel(ConstraintPredictions, ActionEstimator):
             log.append(result)
             return result.weights, result.cost, frame
 
+        def rank_value(result, idx=slice(None)):
+            """Eq. learn-n-with-tasks for this vector on ``idx`` (constant kind with a task
+            part; else the fit's own cost): eq. learn-n-uns has a whole subspace of
+            minimisers wherever ũ_ns misses a free direction, and among them the one that
+            explains the task variation best is kept. (For state-dependent rows the varying
+            part of ũ_ts is not confined to their span, so there the fit's cost decides.)"""
+            if W_ts is None or self.kind != "state_independent":
+                return result[1]
+            weights, _, frame = result
+            alpha = make_direction(frame, idx)(features[idx] @ weights.T, derivative=False)[0]
+            residuals, _ = vector_residuals(alpha, U_ns[idx], W_ts[idx], "combined")
+            return float(np.sum(residuals**2))
+
         if k == 1:
             best = fit(candidates[0], 0)
         elif self.kind == "state_dependent" and len(candidates) > 1:
             # screen on at most SCREEN_SAMPLES samples, refine the winner on all
             subset = _screening_subset(len(U_ns), rng)
             screened = [(fit(c, self.screen_iter, idx=subset), c) for c in candidates]
-            (weights, _, _), candidate = min(screened, key=lambda result: result[0][1])
+            (weights, _, _), candidate = min(screened, key=lambda r: rank_value(r[0], subset))
             best = fit(candidate, self.max_iter, weights)
         else:
-            best = min((fit(c, self.max_iter) for c in candidates), key=lambda r: r[1])
+            best = min((fit(c, self.max_iter) for c in candidates), key=rank_value)
 
         weights, _, frame = best
         alpha, row = make_direction(frame)(features @ weights.T, derivative=False)
@@ -403,14 +481,19 @@ class ConstraintModel(ConstraintPredictions, ActionEstimator):
         return weights, frame, row, alpha.alpha
 
     def _unit_starts(self, free, U_ns, W_ts, rng) -> list[NDArray[np.float64]]:
-        """Start directions: principal directions of the objective, then random ones.
+        """Start directions: principal directions of an objective, then random ones.
 
-        A constant α minimises αᵀ C α, C built from the terms of the objective in use.
+        A constant α minimises αᵀ C α, C = Σ ũ_ns ũ_nsᵀ − Σ w wᵀ (w the task variation not
+        yet explained), terms as in the fitting objective. For ``"state_independent"``
+        with a task part both terms are used whatever the fitting objective, i.e. the
+        starts are those of eq. ``learn-n-with-tasks``: with eq. ``learn-n-uns`` alone, the
+        eigenvectors of a (near-)degenerate null eigenspace of Σ ũ_ns ũ_nsᵀ are arbitrary.
         """
         C = np.zeros((U_ns.shape[1], U_ns.shape[1]))
-        if self.objective in ("ns", "combined"):
+        by_rank = W_ts is not None and self.kind == "state_independent"
+        if self.objective in ("ns", "combined") or by_rank:
             C += U_ns.T @ U_ns
-        if self.objective in ("ts", "combined") and W_ts is not None:
+        if (self.objective in ("ts", "combined") or by_rank) and W_ts is not None:
             C -= W_ts.T @ W_ts
         _, sub = np.linalg.eigh(free.T @ C @ free)
         candidates = [free @ sub[:, i] for i in range(sub.shape[1])]

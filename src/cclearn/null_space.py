@@ -583,6 +583,13 @@ class NullSpaceComponent(ActionEstimator):
         best = min(valid, key=lambda i: candidates[i].cost / max(energies[i], 1e-300))
         return candidates[best]
 
+    def _smooth_coordinates(self, X) -> tuple[_Spectral, int]:
+        """Spectral coordinates of the fitted basis on (training) states X and the rank
+        of the fitted model (the largest rank a fold chose)."""
+        features = self.basis_.transform(X)
+        spectral = _Spectral(features, self._n_linear(features))
+        return spectral, min(int(np.max(self.ranks_)), spectral.rank(self.rcond))
+
     # --------------------------------------------------------------- prediction
     def predict(self, X: ArrayLike) -> NDArray[np.float64]:
         """Predict the null-space component ũ_ns(x).

@@ -143,6 +143,8 @@ def _state(estimator, prefix: str, arrays: dict) -> dict:
         meta["scalars"] = {
             "n_constraints_": estimator.n_constraints_,
             "rank_scale_": estimator.rank_scale_,
+            "rank_rule_": estimator.rank_rule_,
+            "identifiability_": estimator.identifiability_,
             "n_iter_": estimator.n_iter_,
             "stop_reason_": estimator.stop_reason_,
             "n_features_in_": estimator.n_features_in_,
@@ -153,6 +155,7 @@ def _state(estimator, prefix: str, arrays: dict) -> dict:
         meta["null_space"] = _state(estimator.null_space_, prefix + "null_space/", arrays)
         meta["constraint"] = _state(estimator.constraint_, prefix + "constraint/", arrays)
         meta["scalars"] = {
+            "refinement_": estimator.refinement_,
             "n_constraints_": estimator.n_constraints_,
             "n_features_in_": estimator.n_features_in_,
             "n_action_": estimator.n_action_,

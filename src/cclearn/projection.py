@@ -15,9 +15,11 @@ from numpy.typing import ArrayLike, NDArray
 from sklearn.utils.validation import check_is_fitted
 
 from ._base import ActionEstimator
+from ._optimize import single_threaded_blas
 from ._validation import check_actions, check_choice, check_matrix, check_same_rows, make_rng
 from .constraints import ConstraintModel
 from .null_space import NullSpaceComponent, _candidates
+from .refine import REFINABLE_KINDS, refine_constraint
 
 __all__ = ["METHODS", "ProjectionLearner"]
 
@@ -54,10 +56,20 @@ class ProjectionLearner(ActionEstimator):
         Step 2: the paper's :class:`ConstraintModel` (Algorithm 1, Levenberg–Marquardt) or
         :class:`~cclearn.closed_form.ClosedFormConstraint` (eigen-decompositions).
 
+    refine : {"auto", True, False}, default="auto"
+        After step 2, refine the constraint with the observations themselves
+        (:mod:`cclearn.refine`): Ñ u must be a smooth function of x, which holds exactly
+        for the true Ñ. Then ũ_ns is re-estimated as the smooth fit of Ñ u. Supported for
+        the iterative step 2 with kinds ``"state_independent"`` and ``"selection"``;
+        ``"auto"`` refines there and skips elsewhere, ``True`` raises elsewhere.
+
     Attributes
     ----------
     null_space_ : NullSpaceComponent
-        Fitted step 1.
+        Fitted step 1 (after a refinement, its ``weights_`` are the refined ũ_ns).
+    refinement_ : dict or None
+        ``cost_before`` and ``cost_after`` (the unexplained share of Ñ u, see
+        :mod:`cclearn.refine`) and ``n_evaluations``; None when not refined.
     constraint_ : ConstraintModel or ClosedFormConstraint
         Fitted step 2.
     n_constraints_ : int
@@ -86,6 +98,7 @@ class ProjectionLearner(ActionEstimator):
         n_restarts: int = 5,
         random_state=None,
         method: str = "iterative",
+        refine: str | bool = "auto",
     ):
         self.kind = kind
         self.n_basis = n_basis
@@ -100,6 +113,7 @@ class ProjectionLearner(ActionEstimator):
         self.n_restarts = n_restarts
         self.random_state = random_state
         self.method = method
+        self.refine = refine
 
     def _steps(self, rng: np.random.Generator) -> tuple[NullSpaceComponent, ActionEstimator]:
         seeds = rng.integers(np.iinfo(np.int32).max, size=2)
@@ -159,6 +173,7 @@ class ProjectionLearner(ActionEstimator):
         null_space, constraint = self._steps(make_rng(self.random_state))
         # parameters of step 2 are checked before the (longer) step 1 runs
         constraint._check_params()
+        refine = self._refines()
         null_space.fit(X, U)
         if self.constraint_basis is None:
             constraint.n_basis = null_space.n_basis_
@@ -168,10 +183,64 @@ class ProjectionLearner(ActionEstimator):
         self.null_space_ = null_space
         self.constraint_ = constraint
         self.n_constraints_ = constraint.n_constraints_
-        self._set_iterations()
         self.n_features_in_ = X.shape[1]
         self.n_action_ = U.shape[1]
+        self.refinement_ = None
+        if refine:
+            self.refine_fit(X, U)
+        self._set_iterations()
         return self
+
+    def refine_fit(self, X: ArrayLike, U: ArrayLike) -> ProjectionLearner:
+        """Refine the fitted constraint with the training data (:mod:`cclearn.refine`).
+
+        ``fit`` calls this itself unless ``refine=False``; call it on such a model to
+        compare the paper's method with its refinement on one fit.
+
+        Parameters
+        ----------
+        X : array-like of shape (n_samples, n_state)
+        U : array-like of shape (n_samples, n_action)
+            The data the model was fitted on.
+
+        Returns
+        -------
+        self
+        """
+        check_is_fitted(self, "constraint_")
+        X = check_matrix(X, "X", n_columns=self.n_features_in_)
+        U = check_actions(U, "U")
+        check_same_rows(X=X, U=U)
+        if self.method != "iterative" or self.kind not in REFINABLE_KINDS:
+            raise ValueError(
+                f"refinement needs method='iterative' and kind in {REFINABLE_KINDS}; got "
+                f"method={self.method!r}, kind={self.kind!r}."
+            )
+        if self.constraint_.n_constraints_ == 0:
+            self.refinement_ = None  # no constraint: Ñ = I, nothing to refine
+            return self
+        spectral, k = self.null_space_._smooth_coordinates(X)
+        with single_threaded_blas():
+            result = refine_constraint(self.constraint_, X, U, spectral.left[:, :k])
+        self.null_space_.weights_ = spectral.to_weights(result.coefficients)
+        self.refinement_ = {
+            "cost_before": result.cost_before,
+            "cost_after": result.cost_after,
+            "n_evaluations": result.n_evaluations,
+        }
+        return self
+
+    def _refines(self) -> bool:
+        if self.refine not in ("auto", True, False):
+            raise ValueError(f"refine must be 'auto', True or False; got {self.refine!r}.")
+        supported = self.method == "iterative" and self.kind in REFINABLE_KINDS
+        if self.refine is True and not supported:
+            raise ValueError(
+                "refine=True needs method='iterative' and kind in "
+                f"{REFINABLE_KINDS}; got method={self.method!r}, kind={self.kind!r}. "
+                "Use refine='auto' to refine only where supported."
+            )
+        return bool(self.refine) and supported
 
     def _set_iterations(self) -> None:
         self.n_iter_ = self.null_space_.n_iter_ + self.constraint_.n_iter_

@@ -10,6 +10,7 @@ name                      paper                                            modul
 ========================  ===============================================  ==================
 ``toy``                   Table 1, toy system, three policies              :mod:`.toy`
 ``arm``                   Table 2, three-link arm, learn α and learn Λ     :mod:`.arm`
+``arm-dt0.1``             Table 2 with the arm simulated at dt = 0.1 s     :mod:`.arm`
 ``rank``                  Fig. 4, rank found by each objective             :mod:`.rank`
 ``sweep-size``            Fig. 6 left, errors against training-set size    :mod:`.sweep_size`
 ``sweep-noise``           Fig. 6 right, errors against training noise      :mod:`.sweep_noise`
@@ -45,6 +46,7 @@ __all__ = [
 EXPERIMENTS: dict[str, Callable[..., dict[str, Any]]] = {
     toy.NAME: toy.run,
     arm.NAME: arm.run,
+    arm.COARSE_NAME: arm.run_coarse,
     rank.NAME: rank.run,
     sweep_size.NAME: sweep_size.run,
     sweep_noise.NAME: sweep_noise.run,

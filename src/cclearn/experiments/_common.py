@@ -21,7 +21,9 @@ from .. import metrics
 from .._atomic import atomic_output
 
 __all__ = [
+    "FAILURE_FACTOR",
     "PAPER_SCALE",
+    "format_median",
     "format_value",
     "markdown_table",
     "paper_entry",
@@ -100,12 +102,37 @@ def run_trials(
     return collected
 
 
+#: A trial whose error exceeds this multiple of the median trial's counts as failed.
+FAILURE_FACTOR = 10.0
+#: Errors below this are rounding noise: a trial fails only above it, whatever the median.
+FAILURE_FLOOR = 1e-12
+
+
 def summarise(values: Iterable[float]) -> dict[str, float | None]:
-    """Mean and sample standard deviation (``ddof=1``; 0 for one value), NaN-free for JSON."""
+    """Mean, sample standard deviation (``ddof=1``; 0 for one value), median, and
+    ``failed``: the share of trials above :data:`FAILURE_FACTOR` times the median (or
+    times :data:`FAILURE_FLOOR`, for medians at rounding level). NaN-free for JSON."""
     array = np.asarray(list(values), dtype=np.float64)
     mean = float(np.mean(array)) if array.size else math.nan
     sd = float(np.std(array, ddof=1)) if array.size > 1 else 0.0
-    return {"mean": _finite(mean), "sd": _finite(sd)}
+    median = float(np.median(array)) if array.size else math.nan
+    threshold = FAILURE_FACTOR * max(median, FAILURE_FLOOR)
+    failed = float(np.mean(array > threshold)) if array.size else math.nan
+    return {
+        "mean": _finite(mean),
+        "sd": _finite(sd),
+        "median": _finite(median),
+        "failed": _finite(failed),
+    }
+
+
+def format_median(entry: Mapping[str, float | None] | None) -> str:
+    """``median (k% failed)``: the median trial and the share of failed trials."""
+    if entry is None or entry.get("median") is None:
+        return "n/a"
+    text = _number(entry["median"])
+    failed = entry.get("failed") or 0.0
+    return f"{text} ({failed:.0%} failed)" if failed else text
 
 
 def _finite(value: float) -> float | None:

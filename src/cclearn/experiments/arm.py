@@ -9,6 +9,7 @@ step-2 seed the α learner drew (as ``cclearn demo`` does).
 
 from __future__ import annotations
 
+import copy
 import os
 import time
 from collections.abc import Sequence
@@ -19,8 +20,12 @@ import numpy as np
 from .. import metrics
 from ..constraints import ConstraintModel
 from ..projection import ProjectionLearner
+from ..refine import refine_constraint
 from ..systems import SELECTION_MATRICES, ThreeLinkArm, make_arm
+from ..systems.arm import DEFAULT_DT
 from ._common import (
+    FAILURE_FACTOR,
+    format_median,
     format_value,
     markdown_table,
     paper_entry,
@@ -34,12 +39,28 @@ from ._common import (
     write_text,
 )
 
-__all__ = ["CONSTRAINTS", "METHODS", "NAME", "PAPER", "arm_trial", "fit_arm", "run"]
+__all__ = [
+    "COARSE_NAME",
+    "CONSTRAINTS",
+    "METHODS",
+    "NAME",
+    "PAPER",
+    "VARIANTS",
+    "arm_trial",
+    "fit_arm",
+    "run",
+    "run_coarse",
+]
 
 NAME = "arm"
+#: Table 2 again with the coarser time step that earlier versions used (protocol check).
+COARSE_NAME = "arm-dt0.1"
+COARSE_DT = 0.1
 CONSTRAINTS = tuple(SELECTION_MATRICES)
 #: Method keys and their labels in the tables.
 METHODS = {"alpha": "learn α", "lambda": "learn Λ"}
+#: The two fits of each trial: the paper's method, and with :mod:`cclearn.refine`.
+VARIANTS = {"paper": "paper", "refined": "refined"}
 #: Table 2 of the paper, raw values (the table's ×10⁻² applied).
 PAPER: dict[str, dict[str, Any]] = {
     "xz": {
@@ -67,32 +88,69 @@ def fit_arm(
     n_basis: int = 100,
     random_state: int = 0,
     timings: dict[str, float] | None = None,
+    refine: bool = True,
 ) -> tuple[ProjectionLearner, ConstraintModel]:
     """Fit "learn α" and, on its (ũ_ts, ũ_ns), "learn Λ"; return both models.
 
-    ``timings``, if given, receives the seconds of each fit under ``"alpha"`` and
+    ``refine`` applies :mod:`cclearn.refine` to both (``False``: the paper's method
+    alone). ``timings``, if given, receives the seconds of each fit under ``"alpha"`` and
     ``"lambda"`` (the latter is step 2 only).
     """
-    arm = ThreeLinkArm()
     started = time.perf_counter()
     alpha = ProjectionLearner(
-        kind="state_dependent", n_basis=n_basis, random_state=random_state
+        kind="state_dependent", n_basis=n_basis, random_state=random_state, refine=False
     ).fit(X, U)
-    middle = time.perf_counter()
-    U_ts, U_ns = alpha.decompose(X, U)
-    selection = ConstraintModel(
-        kind="selection", jacobian=arm.jacobian, random_state=alpha.constraint_.random_state
-    ).fit(X, U_ns, U_ts)
+    alpha_seconds = time.perf_counter() - started
+    started = time.perf_counter()
+    # learn Λ on the paper's decomposition, before α's refinement, as arm_trial does
+    selection = _fit_lambda(alpha, X, U)
+    lambda_seconds = time.perf_counter() - started
+    if refine:
+        started = time.perf_counter()
+        alpha.refine_fit(X, U)
+        alpha_seconds += time.perf_counter() - started
+        started = time.perf_counter()
+        _refine_lambda(selection, alpha, X, U)
+        lambda_seconds += time.perf_counter() - started
     if timings is not None:
-        timings["alpha"] = middle - started
-        timings["lambda"] = time.perf_counter() - middle
+        timings["alpha"], timings["lambda"] = alpha_seconds, lambda_seconds
+    return alpha, selection
+
+
+def _fit_lambda(alpha: ProjectionLearner, X, U) -> ConstraintModel:
+    """Learn Λ on the decomposition of the α learner, with its step-2 seed."""
+    U_ts, U_ns = alpha.decompose(X, U)
+    return ConstraintModel(
+        kind="selection",
+        jacobian=ThreeLinkArm().jacobian,
+        random_state=alpha.constraint_.random_state,
+    ).fit(X, U_ns, U_ts)
+
+
+def _refine_lambda(selection: ConstraintModel, alpha: ProjectionLearner, X, U) -> None:
+    """Refine learn Λ in place (:mod:`cclearn.refine`), with step 1's smooth basis."""
+    if selection.n_constraints_ > 0:
+        spectral, k = alpha.null_space_._smooth_coordinates(X)
+        refine_constraint(selection, X, U, spectral.left[:, :k])
+
+
+def _refined(alpha, selection, X, U):
+    """Copies of both models refined by :mod:`cclearn.refine`."""
+    alpha = copy.deepcopy(alpha).refine_fit(X, U)
+    selection = copy.deepcopy(selection)
+    _refine_lambda(selection, alpha, X, U)
     return alpha, selection
 
 
 def arm_trial(
-    seed: int, constraint: str, *, n_trajectories: int = 50, n_basis: int = 100
+    seed: int,
+    constraint: str,
+    *,
+    n_trajectories: int = 50,
+    n_basis: int = 100,
+    dt: float = DEFAULT_DT,
 ) -> dict[str, Any]:
-    """One trial of Table 2 for one constraint.
+    """One trial of Table 2 for one constraint, by the paper's method and refined.
 
     Parameters
     ----------
@@ -102,25 +160,41 @@ def arm_trial(
     n_trajectories : int, default=50
         Trajectories of 50 steps, for training and (independently) for testing.
     n_basis : int, default=100
+    dt : float, default=DEFAULT_DT
+        Time step of the simulated trajectories.
 
     Returns
     -------
     dict
-        ``nnce``; ``alpha`` and ``lambda``, each ``{"nppe", "npoe", "n_constraints"}``.
+        For each variant in :data:`VARIANTS`: ``nnce``, ``seconds``, and for ``alpha``
+        and ``lambda`` ``{"nppe", "npoe", "n_constraints"}``.
     """
     train_seed, test_seed, model_seed = split_seed(seed, 3)
-    train = make_arm(constraint, n_trajectories, random_state=train_seed)
-    test = make_arm(constraint, n_trajectories, random_state=test_seed)
-    alpha, selection = fit_arm(train.X, train.U, n_basis=n_basis, random_state=model_seed)
-    result: dict[str, Any] = {
-        "nnce": metrics.nnce(test.U_ns, alpha.predict_null_space(test.X), test.U)
-    }
-    for method, model in (("alpha", alpha), ("lambda", selection)):
-        projection = model.predict_projection(test.X)
-        result[method] = {
-            **projection_errors(projection, test),
-            "n_constraints": int(model.n_constraints_),
+    train = make_arm(constraint, n_trajectories, dt=dt, random_state=train_seed)
+    test = make_arm(constraint, n_trajectories, dt=dt, random_state=test_seed)
+    started = time.perf_counter()
+    alpha = ProjectionLearner(
+        kind="state_dependent", n_basis=n_basis, random_state=model_seed, refine=False
+    ).fit(train.X, train.U)
+    selection = _fit_lambda(alpha, train.X, train.U)
+    middle = time.perf_counter()
+    refined = _refined(alpha, selection, train.X, train.U)
+    ended = time.perf_counter()
+    result: dict[str, Any] = {}
+    for variant, (learner, lam, seconds) in (
+        ("paper", (alpha, selection, middle - started)),
+        ("refined", (*refined, ended - started)),
+    ):
+        entry: dict[str, Any] = {
+            "nnce": metrics.nnce(test.U_ns, learner.predict_null_space(test.X), test.U),
+            "seconds": seconds,
         }
+        for method, model in (("alpha", learner), ("lambda", lam)):
+            entry[method] = {
+                **projection_errors(model.predict_projection(test.X), test),
+                "n_constraints": int(model.n_constraints_),
+            }
+        result[variant] = entry
     return result
 
 
@@ -133,17 +207,21 @@ def run(
     constraints: Sequence[str] = CONSTRAINTS,
     n_trajectories: int = 50,
     n_basis: int = 100,
+    dt: float = DEFAULT_DT,
+    name: str = NAME,
     progress: bool = True,
 ) -> dict[str, Any]:
-    """Reproduce Table 2; write ``arm.json``, ``arm.md`` and ``arm.png`` to ``out_dir``.
+    """Reproduce Table 2; write ``<name>.json``, ``<name>.md`` and ``<name>.png``.
 
     Returns
     -------
     dict
-        The content of ``arm.json``: per constraint ``{"nnce": {"mean", "sd"},
+        The content of the JSON file: per constraint and variant (``"paper"``: the
+        paper's method; ``"refined"``: with :mod:`cclearn.refine`) ``{"nnce": summary,
         "alpha": {"nppe": …, "npoe": …}, "lambda": {…}, "n_constraints": {"alpha": [per
-        trial], "lambda": […]}, "per_trial": {"nnce": […], "alpha": {"nppe": […], …}, …}}``,
-        plus ``seconds``, ``trials``, ``seed``.
+        trial], "lambda": […]}, "seconds": summary, "per_trial": {…}}`` (a summary is
+        ``{"mean", "sd", "median", "failed"}``), plus ``seconds``, ``trials``, ``seed``,
+        ``dt``.
     """
     out_dir = prepare_output(out_dir)
     seeds = trial_seeds(seed, trials)
@@ -154,103 +232,146 @@ def run(
             arm_trial,
             seeds,
             n_jobs=jobs,
-            desc=f"arm {constraint}",
+            desc=f"arm {constraint} (dt {dt:g} s)",
             progress=progress,
             constraint=constraint,
             n_trajectories=n_trajectories,
             n_basis=n_basis,
+            dt=dt,
         )
-        entry: dict[str, Any] = {"nnce": summarise(r["nnce"] for r in results)}
-        for method in METHODS:
-            entry[method] = {
-                metric: summarise(r[method][metric] for r in results)
-                for metric in ("nppe", "npoe")
-            }
-        entry["n_constraints"] = {
-            method: [r[method]["n_constraints"] for r in results] for method in METHODS
+        summary[constraint] = {
+            variant: _summarise_variant([r[variant] for r in results]) for variant in VARIANTS
         }
-        entry["true_n_constraints"] = 2
-        # per-trial errors show the outliers that a mean and s.d. blur
-        entry["per_trial"] = {
-            "nnce": [r["nnce"] for r in results],
-            **{
-                method: {
-                    metric: [r[method][metric] for r in results] for metric in ("nppe", "npoe")
-                }
-                for method in METHODS
-            },
-        }
-        summary[constraint] = entry
+        summary[constraint]["true_n_constraints"] = 2
     summary.update(
         {
             "seconds": time.perf_counter() - started,
             "trials": trials,
             "seed": seed,
+            "dt": dt,
             "n_trajectories": n_trajectories,
             "n_basis": n_basis,
             "paper": {constraint: PAPER[constraint] for constraint in constraints},
         }
     )
-    write_json(out_dir / f"{NAME}.json", summary)
-    write_text(out_dir / f"{NAME}.md", format_markdown(summary, constraints))
-    _plot(summary, constraints, out_dir)
+    write_json(out_dir / f"{name}.json", summary)
+    write_text(out_dir / f"{name}.md", format_markdown(summary, constraints))
+    _plot(summary, constraints, out_dir, name)
     return summary
 
 
+def run_coarse(out_dir: str | os.PathLike, **options: Any) -> dict[str, Any]:
+    """:func:`run` with the arm simulated at dt = 0.1 s, written as ``arm-dt0.1.*``.
+
+    The paper gives no time step; this is the sensitivity check beside the default
+    (see :mod:`cclearn.systems.arm`).
+    """
+    return run(out_dir, **{**options, "dt": COARSE_DT, "name": COARSE_NAME})
+
+
+def _summarise_variant(results: list[dict[str, Any]]) -> dict[str, Any]:
+    entry: dict[str, Any] = {
+        "nnce": summarise(r["nnce"] for r in results),
+        "seconds": summarise(r["seconds"] for r in results),
+    }
+    for method in METHODS:
+        entry[method] = {
+            metric: summarise(r[method][metric] for r in results) for metric in ("nppe", "npoe")
+        }
+    entry["n_constraints"] = {
+        method: [r[method]["n_constraints"] for r in results] for method in METHODS
+    }
+    # per-trial errors show the outliers that a mean and s.d. blur
+    entry["per_trial"] = {
+        "nnce": [r["nnce"] for r in results],
+        **{
+            method: {metric: [r[method][metric] for r in results] for metric in ("nppe", "npoe")}
+            for method in METHODS
+        },
+    }
+    return entry
+
+
 def format_markdown(summary: dict[str, Any], constraints: Sequence[str]) -> str:
-    """Table 2 as Markdown: ours beside the paper's, both raw (mean ± s.d.)."""
+    """Table 2 as Markdown: ours (both variants) beside the paper's, raw units."""
     header = [
         "constraint",
+        "method",
+        "variant",
+        "S found (true 2)",
         "NNCE ours",
         "NNCE paper",
-        "method",
-        "S found (true 2)",
         "NPPE ours",
+        "NPPE median",
         "NPPE paper",
         "NPOE ours",
         "NPOE paper",
+        "fit s",
     ]
     rows = []
     for constraint in constraints:
-        ours, paper = summary[constraint], PAPER[constraint]
-        for k, (method, label) in enumerate(METHODS.items()):
-            found = ours["n_constraints"][method]
-            rows.append(
-                [
-                    constraint if k == 0 else "",
-                    format_value(ours["nnce"]) if k == 0 else "",
-                    format_value(paper["nnce"]) if k == 0 else "",
-                    label,
-                    ", ".join(f"{s}: {found.count(s)}×" for s in sorted(set(found))),
-                    format_value(ours[method]["nppe"]),
-                    format_value(paper[method]["nppe"]),
-                    format_value(ours[method]["npoe"]),
-                    format_value(paper[method]["npoe"]),
-                ]
-            )
+        paper = PAPER[constraint]
+        first = True
+        for method, label in METHODS.items():
+            for variant, variant_label in VARIANTS.items():
+                ours = summary[constraint][variant]
+                found = ours["n_constraints"][method]
+                rows.append(
+                    [
+                        constraint if first else "",
+                        label,
+                        variant_label,
+                        ", ".join(f"{s}: {found.count(s)}×" for s in sorted(set(found))),
+                        f"{format_value(ours['nnce'])} (median {format_median(ours['nnce'])})"
+                        if method == "alpha"
+                        else "",
+                        format_value(paper["nnce"]) if first else "",
+                        format_value(ours[method]["nppe"]),
+                        format_median(ours[method]["nppe"]),
+                        format_value(paper[method]["nppe"]),
+                        format_value(ours[method]["npoe"]),
+                        format_value(paper[method]["npoe"]),
+                        f"{ours['seconds']['median']:.1f}" if method == "alpha" else "",
+                    ]
+                )
+                first = False
     return (
         f"# Table 2: three-link arm ({summary['trials']} trials, seed {summary['seed']}, "
-        f"{summary['n_trajectories']} training and test trajectories, "
-        f"{summary['n_basis']} basis functions)\n\n"
+        f"dt {summary['dt']:g} s, {summary['n_trajectories']} training and test "
+        f"trajectories, {summary['n_basis']} basis functions)\n\n"
         + markdown_table(header, rows)
-        + "\nErrors are raw (not ×10⁻²), mean ± s.d. over trials on the test set; the paper's "
-        "Table 2 values are divided by 100 to match. "
+        + "\nErrors are raw (not ×10⁻²), mean ± s.d. over trials on the test set, with the "
+        f"median and the share of failed trials (error above {FAILURE_FACTOR:g}× the median); "
+        "the paper's Table 2 values are divided by 100 to match. *paper* is the paper's "
+        "method; *refined* adds `cclearn.refine` (learn α and learn Λ each refined with "
+        "the observations; ũ_ns re-estimated from the refined α). NNCE is step 1's "
+        "(re-estimated for *refined*); learn Λ shares it. fit s: median seconds of one "
+        "trial's fits (both methods; *refined* includes the paper's fits it starts from). "
         f"Run time {summary['seconds']:.1f} s.\n"
     )
 
 
-def _plot(summary: dict[str, Any], constraints: Sequence[str], out_dir) -> None:
+def _plot(summary: dict[str, Any], constraints: Sequence[str], out_dir, name: str) -> None:
     from .. import plotting
 
     def mean(entry: dict[str, Any]) -> float:
         return np.nan if entry["mean"] is None else entry["mean"]
 
+    sources = [
+        (f"{label}, {who}", method, source)
+        for method, label in METHODS.items()
+        for who, source in (
+            ("cclearn refined", "refined"),
+            ("cclearn paper method", "paper"),
+            ("paper", None),
+        )
+    ]
     errors = np.array(
         [
             [
-                [mean(source["nnce"]), mean(source[method]["nppe"]), mean(source[method]["npoe"])]
-                for method in METHODS
-                for source in (summary[constraint], PAPER[constraint])
+                [mean(entry["nnce"]), mean(entry[method]["nppe"]), mean(entry[method]["npoe"])]
+                for _, method, source in sources
+                for entry in [PAPER[constraint] if source is None else summary[constraint][source]]
             ]
             for constraint in constraints
         ]
@@ -258,8 +379,8 @@ def _plot(summary: dict[str, Any], constraints: Sequence[str], out_dir) -> None:
     plotting.plot_errors(
         errors,
         list(constraints),
-        [f"{label}, {who}" for label in METHODS.values() for who in ("cclearn", "paper")],
+        [label for label, _, _ in sources],
         ["NNCE", "NPPE", "NPOE"],
-        out_dir / f"{NAME}.png",
-        title=f"Three-link arm, test data ({summary['trials']} trials)",
+        out_dir / f"{name}.png",
+        title=f"Three-link arm, test data ({summary['trials']} trials, dt {summary['dt']:g} s)",
     )

@@ -18,6 +18,8 @@ from .. import metrics
 from ..projection import ProjectionLearner
 from ..systems import TOY_POLICIES, make_toy
 from ._common import (
+    FAILURE_FACTOR,
+    format_median,
     format_value,
     markdown_table,
     paper_entry,
@@ -31,7 +33,7 @@ from ._common import (
     write_text,
 )
 
-__all__ = ["NAME", "PAPER", "run", "toy_trial"]
+__all__ = ["NAME", "PAPER", "SELECTED_BASIS", "VARIANTS", "run", "toy_trial"]
 
 NAME = "toy"
 METRICS = ("nnce", "nppe", "npoe")
@@ -55,6 +57,17 @@ PAPER: dict[str, dict[str, dict[str, float | None]]] = {
 }
 
 
+#: The fits of each trial: the paper's method (16 RBFs), the same refined with
+#: :mod:`cclearn.refine`, and refined with the basis chosen by held-out cost.
+VARIANTS = {
+    "paper": "paper (16 RBFs)",
+    "refined": "refined (16 RBFs)",
+    "selected": "refined, basis selected",
+}
+#: Candidate bases of the ``"selected"`` variant (every combination is tried).
+SELECTED_BASIS = {"n_basis": (16, 25, 36), "width_scale": (0.5, 0.7, 1.0)}
+
+
 def toy_trial(
     seed: int,
     policy: str,
@@ -63,6 +76,7 @@ def toy_trial(
     n_test: int = 150,
     n_basis: int = 16,
     noise: float = 0.0,
+    variant: str = "refined",
 ) -> dict[str, Any]:
     """One trial: fit on a training set, measure the three errors on a noise-free test set.
 
@@ -73,9 +87,11 @@ def toy_trial(
     policy : {"linear", "limit_cycle", "sinusoidal"}
     n_train, n_test : int, default=150
     n_basis : int, default=16
-        Radial basis functions of step 1.
+        Radial basis functions of step 1 (variants ``"paper"`` and ``"refined"``).
     noise : float, default=0.0
         Noise level of the training set only (see :func:`~cclearn.systems.make_toy`).
+    variant : {"paper", "refined", "selected"}, default="refined"
+        See :data:`VARIANTS`.
 
     Returns
     -------
@@ -85,10 +101,12 @@ def toy_trial(
     train_seed, test_seed, model_seed = split_seed(seed, 3)
     train = make_toy(n_train, policy, noise=noise, random_state=train_seed)
     test = make_toy(n_test, policy, theta=train.info["theta"], random_state=test_seed)
+    basis = SELECTED_BASIS if variant == "selected" else {"n_basis": n_basis}
     model = ProjectionLearner(
         kind="state_independent",
-        n_basis=n_basis,
+        **basis,
         linear_features=policy == "linear",
+        refine=False if variant == "paper" else "auto",
         random_state=model_seed,
     ).fit(train.X, train.U)
     projection = model.predict_projection(test.X)
@@ -114,28 +132,32 @@ def run(
     Returns
     -------
     dict
-        The content of ``toy.json``: per policy ``{"nnce": {"mean", "sd"}, "nppe": …,
-        "npoe": …, "n_constraints": [per trial]}``, plus ``seconds``, ``trials``, ``seed``.
+        The content of ``toy.json``: per policy and variant (:data:`VARIANTS`)
+        ``{"nnce": summary, "nppe": …, "npoe": …, "n_constraints": [per trial]}`` (a summary
+        is ``{"mean", "sd", "median", "failed"}``), plus ``seconds``, ``trials``, ``seed``.
     """
     out_dir = prepare_output(out_dir)
     seeds = trial_seeds(seed, trials)
     started = time.perf_counter()
     summary: dict[str, Any] = {}
     for policy in policies:
-        results = run_trials(
-            toy_trial,
-            seeds,
-            n_jobs=jobs,
-            desc=f"toy {policy}",
-            progress=progress,
-            policy=policy,
-            n_train=n_samples,
-            n_test=n_samples,
-        )
-        summary[policy] = {
-            **{metric: summarise(r[metric] for r in results) for metric in METRICS},
-            "n_constraints": [r["n_constraints"] for r in results],
-        }
+        summary[policy] = {}
+        for variant in VARIANTS:
+            results = run_trials(
+                toy_trial,
+                seeds,
+                n_jobs=jobs,
+                desc=f"toy {policy}, {variant}",
+                progress=progress,
+                policy=policy,
+                n_train=n_samples,
+                n_test=n_samples,
+                variant=variant,
+            )
+            summary[policy][variant] = {
+                **{metric: summarise(r[metric] for r in results) for metric in METRICS},
+                "n_constraints": [r["n_constraints"] for r in results],
+            }
     summary.update(
         {
             "seconds": time.perf_counter() - started,
@@ -143,6 +165,7 @@ def run(
             "seed": seed,
             "n_samples": n_samples,
             "true_n_constraints": 1,
+            "selected_basis": {key: list(value) for key, value in SELECTED_BASIS.items()},
             "paper": {policy: PAPER[policy] for policy in policies},
         }
     )
@@ -153,26 +176,40 @@ def run(
 
 
 def format_markdown(summary: dict[str, Any], policies: Sequence[str]) -> str:
-    """Table 1 as Markdown: ours beside the paper's, both as raw numbers (mean ± s.d.)."""
-    header = ["policy", "S found (true 1)"]
+    """Table 1 as Markdown: ours (each variant) beside the paper's, raw numbers."""
+    header = ["policy", "variant", "S found (true 1)"]
     for metric in METRICS:
-        header += [f"{metric.upper()} ours", f"{metric.upper()} paper"]
+        header += [f"{metric.upper()} ours", f"{metric.upper()} median", f"{metric.upper()} paper"]
     rows = []
     for policy in policies:
-        found = summary[policy]["n_constraints"]
-        row = [policy, ", ".join(f"{s}: {found.count(s)}×" for s in sorted(set(found)))]
-        for metric in METRICS:
-            row += [
-                format_value(summary[policy][metric]),
-                format_value(PAPER[policy][metric], approximate=policy == "linear"),
+        for k, (variant, label) in enumerate(VARIANTS.items()):
+            ours = summary[policy][variant]
+            found = ours["n_constraints"]
+            row = [
+                policy if k == 0 else "",
+                label,
+                ", ".join(f"{s}: {found.count(s)}×" for s in sorted(set(found))),
             ]
-        rows.append(row)
+            for metric in METRICS:
+                row += [
+                    format_value(ours[metric]),
+                    format_median(ours[metric]),
+                    format_value(PAPER[policy][metric], approximate=policy == "linear")
+                    if k == 0
+                    else "",
+                ]
+            rows.append(row)
+    basis = summary["selected_basis"]
     return (
         f"# Table 1: toy system ({summary['trials']} trials, seed {summary['seed']}, "
         f"{summary['n_samples']} training and test points)\n\n"
         + markdown_table(header, rows)
-        + "\nErrors are raw (not ×10⁻²), mean ± s.d. over trials on the test set; the paper's "
-        "Table 1 values are divided by 100 to match. "
+        + "\nErrors are raw (not ×10⁻²), mean ± s.d. over trials on the test set, with the "
+        f"median and the share of failed trials (error above {FAILURE_FACTOR:g}× the median); "
+        "the paper's Table 1 values are divided by 100 to match. *paper*: the paper's method "
+        "with its 16 RBFs; *refined*: the same with `cclearn.refine`; *basis selected*: "
+        f"refined, with n_basis in {basis['n_basis']} and width_scale in "
+        f"{basis['width_scale']} chosen by step 1's held-out cost. "
         f"Run time {summary['seconds']:.1f} s.\n"
     )
 
@@ -180,20 +217,21 @@ def format_markdown(summary: dict[str, Any], policies: Sequence[str]) -> str:
 def _plot(summary: dict[str, Any], policies: Sequence[str], out_dir) -> None:
     from .. import plotting
 
+    def mean(entry):
+        return np.nan if entry["mean"] is None else entry["mean"]
+
     errors = np.array(
         [
-            [
-                [np.nan if s[m]["mean"] is None else s[m]["mean"] for m in METRICS]
-                for s in (summary[policy], PAPER[policy])
-            ]
+            [[mean(summary[policy][variant][m]) for m in METRICS] for variant in VARIANTS]
+            + [[mean(PAPER[policy][m]) for m in METRICS]]
             for policy in policies
         ]
     )
     plotting.plot_errors(
         errors,
         list(policies),
-        ["cclearn (mean)", "paper Table 1"],
+        [f"cclearn {label}" for label in VARIANTS.values()] + ["paper Table 1"],
         [metric.upper() for metric in METRICS],
         out_dir / f"{NAME}.png",
-        title=f"Toy system, test data ({summary['trials']} trials)",
+        title=f"Toy system, test data ({summary['trials']} trials, means)",
     )

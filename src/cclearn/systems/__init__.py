@@ -11,6 +11,7 @@ from .arm import (
     rollout,
     selection_rows,
 )
+from .surfaces import SURFACES, TASK_MODES, make_point_on_surface
 from .synthetic import make_synthetic
 from .toy import (
     TASK_GAIN,
@@ -26,13 +27,16 @@ __all__ = [
     "DEFAULT_GAIN",
     "DEFAULT_LENGTHS",
     "SELECTION_MATRICES",
+    "SURFACES",
     "TASK_GAIN",
+    "TASK_MODES",
     "TOY_POLICIES",
     "ConstrainedDataset",
     "ThreeLinkArm",
     "limit_cycle_policy",
     "linear_policy",
     "make_arm",
+    "make_point_on_surface",
     "make_synthetic",
     "make_toy",
     "rollout",

@@ -19,9 +19,16 @@ Choices the paper leaves open
   r*_θ ∈ [0, π] is then reachable for all three constraints (distance ≤ √5 < 3
   for (x, z); wrist coordinate ≤ 2 = l₁ + l₂ for (x, θ) and (z, θ)), so the
   paper's rejection step is implemented but never triggers with the defaults.
-* Gain K = 1 s⁻¹ and time step dt = 0.1 s: in the constrained coordinates the
-  closed loop is ṙ_S = −K (r_S − r*_S), so 50 Euler steps cover 5 time
-  constants (error factor 0.9⁵⁰ ≈ 0.005).
+* Gain K = 1 s⁻¹ and time step dt = 0.05 s: in the constrained coordinates the
+  closed loop is ṙ_S = −K (r_S − r*_S), so 50 Euler steps cover 2.5 time
+  constants and a trajectory ends with 8 % of its task error left. The paper
+  gives no dt, and the images of its Fig. 7 are not in our copy; its text says
+  only that each trajectory of 50 steps tracks a target. 0.05 s keeps the arm
+  moving towards its target over the whole trajectory, and it is the step of
+  the 50-trajectory, 50-step arm data of the authors' CCL library. With 0.1 s
+  the last 25 samples of each trajectory lie within 8 % of the target, where
+  u_ts ≈ 0 and a sample says little about the constraint; ``cclearn reproduce
+  arm-dt0.1`` measures Table 2 at that step too.
 * r_θ = q₁ + q₂ + q₃ is not wrapped and r*_θ − r_θ is a plain difference:
   targets lie in [0, π] and the start states have r_θ ≈ 90°–120°, so the arm
   never needs to go round.
@@ -51,8 +58,8 @@ __all__ = [
 
 #: Link lengths of the default arm.
 DEFAULT_LENGTHS = (1.0, 1.0, 1.0)
-#: Euler time step in seconds.
-DEFAULT_DT = 0.1
+#: Euler time step in seconds (see the module notes for the choice).
+DEFAULT_DT = 0.05
 #: Gain K of the task-space attractor, in 1/s.
 DEFAULT_GAIN = 1.0
 
@@ -274,7 +281,7 @@ def rollout(
         shape (n_trajectories, 3), e.g. ``K (r* − r)``.
     policy : callable
         ``policy(q)`` returns the null-space policy π of shape (n_trajectories, 3).
-    dt : float, default=0.1
+    dt : float, default=0.05
         Time step in seconds.
     arm : ThreeLinkArm, optional
         Kinematics for J; ``ThreeLinkArm()`` if not given.
@@ -348,7 +355,7 @@ def make_arm(
         Euler steps per trajectory; each step is one sample.
     arm : ThreeLinkArm, optional
         Kinematics; ``ThreeLinkArm()`` (unit links) if not given.
-    dt : float, default=0.1
+    dt : float, default=0.05
         Time step in seconds.
     gain : float, default=1.0
         Gain K of the task-space attractor in 1/s.
