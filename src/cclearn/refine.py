@@ -46,6 +46,7 @@ REFINABLE_KINDS = ("state_independent", "state_dependent", "selection")
 # Caps on evaluations (selection kind) and iterations (angle kinds) of the refinement.
 _MAX_NFEV = 100
 _MAX_ITER = 20
+_GRAM_RIDGE = 1e-10
 
 
 @dataclass
@@ -115,8 +116,10 @@ def _angle_problem(constraint, X, U, smooth):
             ],
             axis=2,
         )  # (n, Q, S, D)
-        gram = np.einsum("nqs,nqt->nst", raw, raw)
-        pinv = np.linalg.solve(gram, np.swapaxes(raw, 1, 2))  # A⁺ = (AᵀA)⁻¹Aᵀ, (n, S, Q)
+        # A⁺ = (AᵀA)⁻¹Aᵀ, (n, S, Q); the raw vectors are unit vectors, and a tiny ridge
+        # keeps the solve defined where two of them meet (the span then loses a dimension)
+        gram = np.einsum("nqs,nqt->nst", raw, raw) + _GRAM_RIDGE * np.eye(n_rows)
+        pinv = np.linalg.solve(gram, np.swapaxes(raw, 1, 2))
         along = np.einsum("nsq,nq->ns", pinv, U)
         v = U - np.einsum("nqs,ns->nq", raw, along)
         complement = np.eye(U.shape[1]) - np.einsum("nqs,nsr->nqr", raw, pinv)
