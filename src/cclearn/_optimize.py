@@ -13,8 +13,9 @@ are solved by Cholesky inside a trust region, as in MINPACK (see :func:`minimise
 Why not :func:`scipy.optimize.least_squares`: on the three-link-arm problem (2,500
 samples × 300 weights) MINPACK's ``method="lm"`` spent 50–150 ms per iteration on its
 dense QR, and ``method="trf"`` with a matrix-free LSMR solver took many more, inexact,
-steps to reach a worse solution (see ``benchmarks/bench_optimizer.py``). The normal
-equations cost a few milliseconds per iteration here. The tests check that this solver
+steps to reach a worse solution. The normal
+equations cost a few milliseconds per iteration here (``benchmarks/step1_solvers.py`` holds
+the two side by side on the arm). The tests check that this solver
 reaches the same minima as ``least_squares(method="lm")`` on problems small enough for
 both.
 """

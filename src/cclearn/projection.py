@@ -25,6 +25,9 @@ __all__ = ["METHODS", "ProjectionLearner"]
 
 #: Step-2 estimators: the paper's Levenberg–Marquardt fit or the closed form.
 METHODS = ("iterative", "closed_form")
+#: The refinement uses at most this many (randomly chosen) training rows: its Jacobian is
+#: held whole, (rows × n_action) × (parameters).
+REFINE_SAMPLES = 20_000
 
 
 class ProjectionLearner(ActionEstimator):
@@ -219,6 +222,9 @@ class ProjectionLearner(ActionEstimator):
         if self.constraint_.n_constraints_ == 0:
             self.refinement_ = None  # no constraint: Ñ = I, nothing to refine
             return self
+        if len(X) > REFINE_SAMPLES:  # a random subset bounds time and memory
+            rows = np.sort(make_rng(self.random_state).choice(len(X), REFINE_SAMPLES, False))
+            X, U = X[rows], U[rows]
         spectral, k = self.null_space_._smooth_coordinates(X)
         with single_threaded_blas():
             result = refine_constraint(self.constraint_, X, U, spectral.left[:, :k])

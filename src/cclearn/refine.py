@@ -17,7 +17,7 @@ parameters θ to minimise
 
 the part of Ñ_θ u that the smooth model cannot explain (variable projection: C is solved in
 closed form for each θ). It starts from the step-2 fit and keeps its number of constraints.
-Unlike eq. (5) and eqs. (8)–(10) it uses u directly, not the estimate ũ_ns, so the errors of
+Unlike eq. (5) and eqs. (7)–(9) it uses u directly, not the estimate ũ_ns, so the errors of
 step 1 do not carry into Ñ; the refined ũ_ns is then C z(x).
 
 Fitted: for the constant and state-dependent kinds θ are the angle weights W_s of the rows,

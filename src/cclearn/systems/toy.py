@@ -38,7 +38,7 @@ __all__ = [
 #: Names accepted by :func:`make_toy` for the null-space policy.
 TOY_POLICIES = ("linear", "limit_cycle", "sinusoidal")
 
-#: Scaling factor β_ts of the task-space attractor (eq. 13 of the paper).
+#: Scaling factor β_ts of the task-space attractor (eq. 15 of the paper, ``task-space-policy``).
 TASK_GAIN = 0.1
 
 _LINEAR_GAINS = np.array([[2.0, 4.0, 0.0], [1.0, 3.0, -1.0]])
