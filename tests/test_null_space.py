@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from conftest import outputs_by_thread_count
 from numpy.testing import assert_allclose
 
 from cclearn import NullSpaceComponent, ProjectionLearner
@@ -210,18 +211,5 @@ sys.stdout.write(model.weights_.tobytes().hex())
 def test_same_seed_same_model_whatever_the_thread_count():
     """Regression: the same seed once gave models differing by 0.08 with
     OMP_NUM_THREADS=1 against the default, as step 1 fell into different minima."""
-    import os
-    import subprocess
-    import sys
-
-    outputs = []
-    for threads in ("1", "2"):
-        env = dict(os.environ)
-        for name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-            env[name] = threads
-        run = subprocess.run(
-            [sys.executable, "-c", _THREAD_SCRIPT], env=env, capture_output=True, text=True
-        )
-        assert run.returncode == 0, run.stderr
-        outputs.append(run.stdout)
+    outputs = outputs_by_thread_count(_THREAD_SCRIPT)
     assert outputs[0] == outputs[1]

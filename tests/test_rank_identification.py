@@ -1,13 +1,11 @@
 """The number of constraints S on problems that identify it, and warnings where they do not
 (issue 8): a point in R^Q on planes or a sphere (cclearn.systems.make_point_on_surface)."""
 
-import os
-import subprocess
-import sys
 import warnings
 
 import numpy as np
 import pytest
+from conftest import outputs_by_thread_count
 
 from cclearn import ConstraintModel, IdentifiabilityWarning, ProjectionLearner
 from cclearn.systems import make_arm, make_point_on_surface, make_toy
@@ -112,16 +110,7 @@ sys.stdout.write(model.predict_projection(data.X).tobytes().hex())
 
 
 def test_same_seed_same_projection_whatever_the_thread_count():
-    outputs = []
-    for threads in ("1", "2"):
-        env = dict(os.environ)
-        for name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-            env[name] = threads
-        run = subprocess.run(
-            [sys.executable, "-c", _THREAD_SCRIPT], env=env, capture_output=True, text=True
-        )
-        assert run.returncode == 0, run.stderr
-        outputs.append(run.stdout)
+    outputs = outputs_by_thread_count(_THREAD_SCRIPT)
     assert outputs[0] == outputs[1]
 
 
