@@ -28,6 +28,7 @@ __all__ = [
     "chart_towards",
     "complement_basis",
     "framed_direction",
+    "selection_rows",
 ]
 
 _TINY = 1e-300
@@ -69,6 +70,29 @@ def orthogonalise(
         :, None, None
     ]
     return Direction(alpha, d_alpha)
+
+
+def selection_rows(
+    selection: NDArray[np.float64], jacobians: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """Orthonormal rows of Λ J(x_n): the rows of Λ J_n orthogonalised in turn.
+
+    Parameters
+    ----------
+    selection : ndarray of shape (S, n_task)
+        Λ.
+    jacobians : ndarray of shape (n_samples, n_task, n_action)
+
+    Returns
+    -------
+    ndarray of shape (n_samples, S, n_action)
+    """
+    raw = np.einsum("ntq,st->nsq", jacobians, selection)
+    rows = np.zeros((raw.shape[0], 0, raw.shape[2]))
+    for s in range(raw.shape[1]):  # S rows, each vectorised over samples
+        alpha = orthogonalise(raw[:, s], None, rows).alpha
+        rows = np.concatenate([rows, alpha[:, None, :]], axis=1)
+    return rows
 
 
 def chart_towards(direction: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -62,6 +62,7 @@ STOP_REASONS = {
     "xtol": "the step became smaller than xtol times the size of the weights",
     "cost_floor": "the cost reached the floor (a zero-residual fit)",
     "max_iter": "the iteration cap was reached before a convergence test passed",
+    "gtol": "the gradient became negligible (scipy.optimize.least_squares, in cclearn.refine)",
     "no_descent": "no damped step lowered the cost (a minimum to machine precision)",
 }
 

@@ -40,6 +40,7 @@ from ._directions import (
     complement_basis,
     framed_direction,
     orthogonalise,
+    selection_rows,
 )
 from ._optimize import (
     LMResult,
@@ -516,11 +517,7 @@ class ConstraintModel(ConstraintPredictions, ActionEstimator):
             return previous
         if self.kind == "selection":
             jacobians = self._jacobians(X, self.n_action_, self.n_task_)
-            raw = np.einsum("ntq,st->nsq", jacobians, self.selection_)
-            for s in range(self.n_constraints_):
-                alpha = orthogonalise(raw[:, s], None, previous).alpha
-                previous = np.concatenate([previous, alpha[:, None, :]], axis=1)
-            return previous
+            return selection_rows(self.selection_, jacobians)
         features = self.basis_.transform(X) if self.basis_ is not None else np.ones((n_samples, 1))
         for s in range(self.n_constraints_):
             theta = features @ self.weights_[s].T

@@ -70,8 +70,8 @@ from .metrics import total_variance
 
 __all__ = ["NullSpaceComponent", "null_space_residuals", "spectral_stages"]
 
-# Starts of the constraint fit (step 2) are screened on a random subset of at most this
-# many samples.
+# The starts of step 1's first stage, and of the constraint fit (step 2), are screened on
+# a random subset of at most this many samples.
 SCREEN_SAMPLES = 5_000
 # Each fold's continuation path is fitted on at most this many rows (a random subset of
 # its training blocks) and scored on at most VALIDATION_SAMPLES held-out rows; only the
@@ -204,7 +204,9 @@ class _Spectral:
         return coefficients @ self.maps[:, : coefficients.shape[1]].T
 
     def from_weights(self, weights: NDArray[np.float64], k: int) -> NDArray[np.float64]:
-        """C of the projection of F Wᵀ onto the k leading directions."""
+        """C of the projection of F Wᵀ onto the k leading directions: W Fᵀ Z[:, :k]
+        (W V S for the plain SVD; kept in that form, whose rounding the published results
+        were computed with)."""
         if self.n_fixed == 0:
             return (weights @ self.maps[:, :k]) * self.values[:k] ** 2
         return weights @ self._gram[:, :k]
@@ -227,18 +229,18 @@ class _Path:
         self.n_iter = 0
         ranks = sorted({min(k, usable) for k in stages})
         coefficients = start.T @ self.spectral.left[:, : ranks[0]]
-        self.coefficients, self.held_out_costs = [], []
+        self.coefficients, self.weights, self.held_out_costs = [], [], []
         for k in ranks:
             padded = np.zeros((U.shape[1], k))
             padded[:, : coefficients.shape[1]] = coefficients
             coefficients = self._run(k, padded, estimator.max_iter).weights
             self.coefficients.append(coefficients)
-            self.held_out_costs.append(_cost(self.spectral.to_weights(coefficients), *held_out))
+            self.weights.append(self.spectral.to_weights(coefficients))
+            self.held_out_costs.append(_cost(self.weights[-1], *held_out))
             # stop once the held-out cost has not improved for _PATIENCE stages
             if len(self.held_out_costs) - 1 - int(np.argmin(self.held_out_costs)) >= _PATIENCE:
                 break
         self.ranks = [c.shape[1] for c in self.coefficients]
-        self.weights = [self.spectral.to_weights(c) for c in self.coefficients]
         self.complete = len(self.coefficients) == len(ranks)
 
     def _run(self, k: int, start, max_iter: int) -> LMResult:
@@ -322,6 +324,10 @@ class NullSpaceComponent(ActionEstimator):
         Value of eq. (5) on the training data at ``weights_``.
     ranks_ : ndarray of shape (n_folds,)
         Rank k chosen in each fold.
+    fold_costs_ : ndarray of shape (n_folds,)
+        Held-out cost of eq. (5) of each fold model, divided by its block's Σ‖u‖².
+    folds_kept_ : ndarray of shape (n_folds,), dtype bool
+        Folds in the mean (held-out cost within 100× of the best fold's).
     validation_cost_ : float
         Held-out cost of eq. (5) of the fold models at their chosen ranks, summed over
         folds and divided by Σ‖u‖² (0 is perfect).
@@ -473,12 +479,8 @@ class NullSpaceComponent(ActionEstimator):
     # ------------------------------------------------------------------ fitting
     def _fit_folds(self, features, U, rng) -> None:
         n_samples = len(U)
-        stages = spectral_stages(
-            _Spectral(features, self._n_linear(features)),
-            self.first_rcond,
-            self.growth,
-            self.rcond,
-        )
+        spectral = _Spectral(features, self._n_linear(features))
+        stages = spectral_stages(spectral, self.first_rcond, self.growth, self.rcond)
         start, n_iter = self._first_stage(features, U, stages[0], rng)
         edges = np.linspace(0, n_samples, self.n_folds + 1).astype(int)
         fold_weights, ranks, reasons, fold_costs = [], [], [], []
@@ -520,16 +522,8 @@ class NullSpaceComponent(ActionEstimator):
         reason = "max_rank" if "max_rank" in reasons else "rank_selected"
         if subsampled:
             # the paths saw subsets: polish the mean model on every row, at its rank
-            spectral = _Spectral(features, self._n_linear(features))
             k = min(int(np.max(ranks)), spectral.rank())
-            polished = minimise(
-                lambda c: null_space_residuals(c, spectral.left[:, :k], U),
-                spectral.left[:, :k],
-                spectral.from_weights(weights, k),
-                max_iter=_POLISH_ITER,
-                ftol=1e-12,
-                xtol=1e-12,
-            )
+            polished = _fit_rank(spectral, k, U, spectral.from_weights(weights, k), _POLISH_ITER)
             weights = spectral.to_weights(polished.weights)
             n_iter += polished.n_iter
             reason += f", {polished.reason}"

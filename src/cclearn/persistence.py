@@ -120,6 +120,8 @@ def _state(estimator, prefix: str, arrays: dict) -> dict:
         arrays[prefix + "weights"] = estimator.weights_
         meta["basis"] = _basis_state(estimator.basis_, prefix + "basis/", arrays)
         arrays[prefix + "ranks"] = estimator.ranks_
+        arrays[prefix + "fold_costs"] = estimator.fold_costs_
+        arrays[prefix + "folds_kept"] = estimator.folds_kept_
         arrays[prefix + "selection_costs"] = estimator.selection_costs_
         meta["candidates"] = [list(candidate) for candidate in estimator.candidates_]
         meta["scalars"] = {
@@ -195,6 +197,8 @@ def _from_state(meta: dict, prefix: str, arrays: dict, jacobian):
     elif cls is NullSpaceComponent:
         estimator.weights_ = arrays[prefix + "weights"]
         estimator.ranks_ = arrays[prefix + "ranks"]
+        estimator.fold_costs_ = arrays[prefix + "fold_costs"]
+        estimator.folds_kept_ = arrays[prefix + "folds_kept"].astype(bool)  # saved as float
         estimator.selection_costs_ = arrays[prefix + "selection_costs"]
         estimator.candidates_ = [tuple(candidate) for candidate in meta["candidates"]]
         estimator.basis_ = _basis_from_state(meta["basis"], prefix + "basis/", arrays)

@@ -15,19 +15,15 @@ from numpy.typing import ArrayLike, NDArray
 from sklearn.utils.validation import check_is_fitted
 
 from ._base import ActionEstimator
-from ._optimize import single_threaded_blas
 from ._validation import check_actions, check_choice, check_matrix, check_same_rows, make_rng
 from .constraints import ConstraintModel
 from .null_space import NullSpaceComponent, _candidates
-from .refine import REFINABLE_KINDS, refine_constraint
+from .refine import REFINABLE_KINDS, refine_with_null_space
 
 __all__ = ["METHODS", "ProjectionLearner"]
 
 #: Step-2 estimators: the paper's Levenberg–Marquardt fit or the closed form.
 METHODS = ("iterative", "closed_form")
-#: The refinement uses at most this many (randomly chosen) training rows: its Jacobian is
-#: held whole, (rows × n_action) × (parameters).
-REFINE_SAMPLES = 20_000
 
 
 class ProjectionLearner(ActionEstimator):
@@ -63,8 +59,8 @@ class ProjectionLearner(ActionEstimator):
         After step 2, refine the constraint with the observations themselves
         (:mod:`cclearn.refine`): Ñ u must be a smooth function of x, which holds exactly
         for the true Ñ. Then ũ_ns is re-estimated as the smooth fit of Ñ u. Supported for
-        the iterative step 2 with kinds ``"state_independent"`` and ``"selection"``;
-        ``"auto"`` refines there and skips elsewhere, ``True`` raises elsewhere.
+        the iterative step 2 (every kind); ``"auto"`` refines there and skips the closed
+        form, ``True`` raises for it.
 
     Attributes
     ----------
@@ -191,7 +187,8 @@ class ProjectionLearner(ActionEstimator):
         self.refinement_ = None
         if refine:
             self.refine_fit(X, U)
-        self._set_iterations()
+        else:
+            self._set_iterations()
         return self
 
     def refine_fit(self, X: ArrayLike, U: ArrayLike) -> ProjectionLearner:
@@ -219,21 +216,18 @@ class ProjectionLearner(ActionEstimator):
                 f"refinement needs method='iterative' and kind in {REFINABLE_KINDS}; got "
                 f"method={self.method!r}, kind={self.kind!r}."
             )
-        if self.constraint_.n_constraints_ == 0:
-            self.refinement_ = None  # no constraint: Ñ = I, nothing to refine
-            return self
-        if len(X) > REFINE_SAMPLES:  # a random subset bounds time and memory
-            rows = np.sort(make_rng(self.random_state).choice(len(X), REFINE_SAMPLES, False))
-            X, U = X[rows], U[rows]
-        spectral, k = self.null_space_._smooth_coordinates(X)
-        with single_threaded_blas():
-            result = refine_constraint(self.constraint_, X, U, spectral.left[:, :k])
-        self.null_space_.weights_ = spectral.to_weights(result.coefficients)
-        self.refinement_ = {
-            "cost_before": result.cost_before,
-            "cost_after": result.cost_after,
-            "n_evaluations": result.n_evaluations,
-        }
+        result = refine_with_null_space(
+            self.constraint_, self.null_space_, X, U, random_state=self.random_state
+        )
+        self.refinement_ = None  # no constraint: Ñ = I, nothing to refine
+        if result is not None:
+            self.refinement_ = {
+                "cost_before": result.cost_before,
+                "cost_after": result.cost_after,
+                "n_evaluations": result.n_evaluations,
+                "reason": result.reason,
+            }
+        self._set_iterations()
         return self
 
     def _refines(self) -> bool:
@@ -253,6 +247,10 @@ class ProjectionLearner(ActionEstimator):
         self.stop_reason_ = (
             f"step 1: {self.null_space_.stop_reason_}; step 2: {self.constraint_.stop_reason_}"
         )
+        refinement = getattr(self, "refinement_", None)
+        if refinement is not None:
+            self.n_iter_ += refinement["n_evaluations"]
+            self.stop_reason_ += f"; refinement: {refinement.get('reason', 'n/a')}"
 
     def predict_projection(self, X: ArrayLike) -> NDArray[np.float64]:
         """Predict Ñ(x), shape (n_samples, n_action, n_action)."""

@@ -35,11 +35,18 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import least_squares
 
-from ._directions import orthogonalise
-from ._optimize import StructuredResiduals, minimise
+from ._directions import selection_rows
+from ._optimize import StructuredResiduals, minimise, single_threaded_blas
+from ._validation import make_rng
 from .hypersphere import unit_vector, unit_vector_jacobian
 
-__all__ = ["REFINABLE_KINDS", "Refinement", "refine_constraint"]
+__all__ = [
+    "REFINABLE_KINDS",
+    "REFINE_SAMPLES",
+    "Refinement",
+    "refine_constraint",
+    "refine_with_null_space",
+]
 
 #: Constraint kinds :func:`refine_constraint` supports.
 REFINABLE_KINDS = ("state_independent", "state_dependent", "selection")
@@ -47,6 +54,11 @@ REFINABLE_KINDS = ("state_independent", "state_dependent", "selection")
 _MAX_NFEV = 100
 _MAX_ITER = 20
 _GRAM_RIDGE = 1e-10
+#: The refinement uses at most this many (randomly chosen) training rows: its Jacobian is
+#: held whole, (rows × n_action) × (parameters).
+REFINE_SAMPLES = 20_000
+# scipy.optimize.least_squares' status codes as STOP_REASONS keys
+_LEAST_SQUARES_REASONS = {0: "max_iter", 1: "gtol", 2: "ftol", 3: "xtol", 4: "ftol"}
 
 
 @dataclass
@@ -59,6 +71,8 @@ class Refinement:
         E(θ) at the step-2 fit and after refinement, divided by Σ‖u‖².
     n_evaluations : int
         Iterations (angle kinds) or evaluations of E (selection kind).
+    reason : str
+        Why the fit stopped (a key of :data:`cclearn._optimize.STOP_REASONS`).
     coefficients : ndarray of shape (n_action, k)
         C, the smooth null-space model in the coordinates Z: ũ_ns = Z Cᵀ on the training
         states.
@@ -67,17 +81,8 @@ class Refinement:
     cost_before: float
     cost_after: float
     n_evaluations: int
+    reason: str
     coefficients: NDArray[np.float64]
-
-
-def _selection_rows(selection, jacobians) -> NDArray[np.float64]:
-    """Orthonormal rows of Λ J(x_n), shape (n, S, n_action), as ConstraintModel builds them."""
-    raw = np.einsum("ntq,st->nsq", jacobians, selection)
-    rows = np.zeros((raw.shape[0], 0, raw.shape[2]))
-    for s in range(raw.shape[1]):
-        alpha = orthogonalise(raw[:, s], None, rows).alpha
-        rows = np.concatenate([rows, alpha[:, None, :]], axis=1)
-    return rows
 
 
 def _angle_problem(constraint, X, U, smooth):
@@ -161,50 +166,76 @@ def refine_constraint(constraint, X, U, smooth) -> Refinement:
     total = float(np.sum(U**2))
     if constraint.kind == "selection":
         jacobians = constraint._jacobians(X, constraint.n_action_, constraint.n_task_)
-        start = np.array(constraint.selection_, dtype=np.float64)
-        shape = start.shape
+        shape = np.shape(constraint.selection_)
 
-        def rows_of(theta):
-            # orthonormal rows of Λ; their span is what matters
-            selection = np.linalg.qr(theta.reshape(shape).T)[0].T
-            return _selection_rows(selection, jacobians), selection
+        def orthonormal(theta):  # Λ with orthonormal rows; their span is what matters
+            return np.linalg.qr(np.reshape(theta, shape).T)[0].T
 
         def unexplained(theta):
-            rows, _ = rows_of(theta)
+            rows = selection_rows(orthonormal(theta), jacobians)
             projected = U - np.einsum("nsq,nsr,nr->nq", rows, rows, U)
             return (projected - smooth @ (smooth.T @ projected)).ravel()
 
-        start = start.ravel()
+        start = np.ravel(constraint.selection_)
         before = float(np.sum(unexplained(start) ** 2)) / total
         result = least_squares(unexplained, start, method="trf", max_nfev=_MAX_NFEV)
         after, n_evaluations = float(np.sum(result.fun**2)) / total, int(result.nfev)
-        best = result.x if after <= before else start
+        reason = _LEAST_SQUARES_REASONS.get(result.status, "no_descent")
+        if after <= before:
+            constraint.selection_ = orthonormal(result.x)
     else:
         evaluate, system, features, start = _angle_problem(constraint, X, U, smooth)
-        shape = np.shape(constraint.weights_)
         before = float(np.sum(evaluate(start).residuals ** 2)) / total
         # our Levenberg–Marquardt with the projected Gauss–Newton system: MINPACK's dense
         # QR took ~1 s per iteration at 400 parameters and 7,500 residuals
         result = minimise(
             evaluate, features, start, max_iter=_MAX_ITER, ftol=1e-10, xtol=1e-10, system=system
         )
-        after, n_evaluations = result.cost / total, result.n_iter
-        best = result.weights if after <= before else start
-
-        def rows_of(theta):
-            weights = np.reshape(theta, shape)
-            saved, constraint.weights_ = constraint.weights_, weights
-            try:
-                rows = constraint._rows(X)
-            finally:
-                constraint.weights_ = saved
-            return rows, weights
-
-    after = min(after, before)  # never worse than the step-2 fit
-    rows, parameters = rows_of(best)
+        after, n_evaluations, reason = result.cost / total, result.n_iter, result.reason
+        if after <= before:
+            constraint.weights_ = result.weights.reshape(np.shape(constraint.weights_))
+    rows = constraint._rows(X)  # the kept fit: refined, or the step-2 one if no better
     projected = U - np.einsum("nsq,nsr,nr->nq", rows, rows, U)
-    if constraint.kind == "selection":
-        constraint.selection_ = parameters
-    else:
-        constraint.weights_ = parameters
-    return Refinement(before, after, n_evaluations, (smooth.T @ projected).T)
+    return Refinement(before, min(after, before), n_evaluations, reason, (smooth.T @ projected).T)
+
+
+def refine_with_null_space(
+    constraint, null_space, X, U, random_state=None, *, update_null_space: bool = True
+) -> Refinement | None:
+    """Refine ``constraint`` with the smooth basis of a fitted step 1, in place.
+
+    The smooth functions are ``null_space``'s basis on X in its spectral coordinates, up
+    to the rank it chose; with ``update_null_space`` the weights of ``null_space`` become
+    the refined ũ_ns (the smooth fit of Ñ u). At most :data:`REFINE_SAMPLES` rows (a
+    random subset) are used.
+
+    Parameters
+    ----------
+    constraint : ConstraintModel
+        Fitted, of a kind in :data:`REFINABLE_KINDS`.
+    null_space : NullSpaceComponent
+        Fitted on the same data.
+    X : ndarray of shape (n_samples, n_state)
+    U : ndarray of shape (n_samples, n_action)
+        Validated training data.
+    random_state : int, RandomState instance or None
+        Draws the subset, when there are more rows than :data:`REFINE_SAMPLES`.
+    update_null_space : bool, default=True
+        Replace ``null_space.weights_`` by the refined ũ_ns.
+
+    Returns
+    -------
+    Refinement or None
+        None when there is no constraint to refine (Ñ = I).
+    """
+    if constraint.n_constraints_ == 0:
+        return None
+    if len(X) > REFINE_SAMPLES:
+        rows = np.sort(make_rng(random_state).choice(len(X), REFINE_SAMPLES, replace=False))
+        X, U = X[rows], U[rows]
+    spectral, k = null_space._smooth_coordinates(X)
+    with single_threaded_blas():
+        result = refine_constraint(constraint, X, U, spectral.left[:, :k])
+    if update_null_space:
+        null_space.weights_ = spectral.to_weights(result.coefficients)
+    return result

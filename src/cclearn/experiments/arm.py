@@ -20,7 +20,7 @@ import numpy as np
 from .. import metrics
 from ..constraints import ConstraintModel
 from ..projection import ProjectionLearner
-from ..refine import refine_constraint
+from ..refine import refine_with_null_space
 from ..systems import SELECTION_MATRICES, ThreeLinkArm, make_arm
 from ..systems.arm import DEFAULT_DT
 from ._common import (
@@ -94,7 +94,7 @@ def fit_arm(
 
     ``refine`` applies :mod:`cclearn.refine` to both (``False``: the paper's method
     alone). ``timings``, if given, receives the seconds of each fit under ``"alpha"`` and
-    ``"lambda"`` (the latter is step 2 only).
+    ``"lambda"`` (the latter step 2 and its refinement only).
     """
     started = time.perf_counter()
     alpha = ProjectionLearner(
@@ -128,10 +128,16 @@ def _fit_lambda(alpha: ProjectionLearner, X, U) -> ConstraintModel:
 
 
 def _refine_lambda(selection: ConstraintModel, alpha: ProjectionLearner, X, U) -> None:
-    """Refine learn Λ in place (:mod:`cclearn.refine`), with step 1's smooth basis."""
-    if selection.n_constraints_ > 0:
-        spectral, k = alpha.null_space_._smooth_coordinates(X)
-        refine_constraint(selection, X, U, spectral.left[:, :k])
+    """Refine learn Λ in place (:mod:`cclearn.refine`) with α's step-1 basis, leaving α's
+    ũ_ns as it is (learn Λ shares it)."""
+    refine_with_null_space(
+        selection,
+        alpha.null_space_,
+        X,
+        U,
+        random_state=alpha.random_state,
+        update_null_space=False,
+    )
 
 
 def _refined(alpha, selection, X, U):
