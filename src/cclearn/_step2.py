@@ -10,6 +10,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ._optimize import single_threaded_blas
 from ._validation import (
     check_actions,
     check_choice,
@@ -19,6 +20,7 @@ from ._validation import (
     check_same_rows,
     check_stack,
 )
+from .basis import RadialBasis
 
 __all__ = [
     "KINDS",
@@ -29,6 +31,7 @@ __all__ = [
     "check_common_params",
     "check_components",
     "task_variation",
+    "varying_task_part",
     "warn_if_unidentifiable",
 ]
 
@@ -174,6 +177,33 @@ class IdentifiabilityWarning(UserWarning):
 #: Below this share of the action energy Σ‖u‖², the part of ũ_ts that varies between
 #: demonstrations at the same state is taken for absent (see :func:`task_variation`).
 NO_TASK_VARIATION = 5e-4
+
+
+def varying_task_part(estimator, X, U_ts, features, rng) -> NDArray[np.float64] | None:
+    """ũ_ts^⊥ for a step-2 estimator's task terms (both estimators' one copy of the rule).
+
+    ``U_ts`` itself for ``kind="selection"`` (Λ J(x) is not a smooth field to split in) and
+    None without U_ts. The smooth functions are the estimator's own features for
+    ``"state_dependent"`` and, for the constant kind, ``n_basis`` RBFs fitted here with a
+    child of ``rng`` (so that the rest of the fit draws the same numbers as without them).
+    """
+    if U_ts is None or estimator.kind == "selection":
+        return U_ts
+    if estimator.kind == "state_dependent":
+        smooth = features
+    else:
+        try:
+            child = rng.spawn(1)[0]
+        except (AttributeError, TypeError, ValueError):  # a generator without a seed sequence
+            child = np.random.default_rng(0)
+        basis = RadialBasis(
+            min(estimator.n_basis, X.shape[0]),
+            width_scale=estimator.width_scale,
+            linear_features=estimator.linear_features,
+        )
+        smooth = basis.fit(X, child).transform(X)
+    with single_threaded_blas():
+        return task_variation(smooth, U_ts)
 
 
 def task_variation(features: NDArray[np.float64], U_ts: NDArray[np.float64]) -> NDArray:

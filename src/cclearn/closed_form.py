@@ -95,7 +95,7 @@ from ._step2 import (
     call_jacobian,
     check_common_params,
     check_components,
-    task_variation,
+    varying_task_part,
     warn_if_unidentifiable,
 )
 from ._validation import (
@@ -298,22 +298,7 @@ class ClosedFormConstraint(ConstraintPredictions, ActionEstimator):
 
         # the task terms use the part of ũ_ts that varies between demonstrations at the
         # same state (see ConstraintModel and cclearn._step2.task_variation)
-        variation = U_ts  # ``"selection"``: raw ũ_ts and the smallest minimiser, as before
-        if U_ts is not None and self.kind != "selection":
-            if self.kind == "state_dependent":
-                smooth = regressors
-            else:
-                try:
-                    child = rng.spawn(1)[0]
-                except (AttributeError, TypeError, ValueError):
-                    child = np.random.default_rng(0)
-                smooth = (
-                    RadialBasis(min(self.n_basis, n_samples), width_scale=self.width_scale)
-                    .fit(X, child)
-                    .transform(X)
-                )
-            with single_threaded_blas():
-                variation = task_variation(smooth, U_ts)
+        variation = varying_task_part(self, X, U_ts, regressors, rng)
         with single_threaded_blas():  # small dense problems: BLAS threads only cost here
             components, weights, spectrum = self._candidates(
                 regressors, U_ns, variation, energy_ns, n_action, shape

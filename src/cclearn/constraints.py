@@ -55,7 +55,7 @@ from ._step2 import (
     call_jacobian,
     check_common_params,
     check_components,
-    task_variation,
+    varying_task_part,
     warn_if_unidentifiable,
 )
 from ._validation import (
@@ -222,21 +222,6 @@ class ConstraintModel(ConstraintPredictions, ActionEstimator):
     def _jacobians(self, X: NDArray[np.float64], n_action: int, n_task: int | None):
         return call_jacobian(self.jacobian, X, n_action, n_task)
 
-    def _smooth_features(self, X: NDArray[np.float64], rng: np.random.Generator) -> NDArray:
-        """β(x) of ``n_basis`` RBFs for the constant kinds, used only to split ũ_ts into its
-        smooth and varying parts; seeded by a child of ``rng``, so that the rest of the fit
-        draws the same numbers as without it."""
-        try:
-            child = rng.spawn(1)[0]
-        except (AttributeError, TypeError, ValueError):  # a generator without a seed sequence
-            child = np.random.default_rng(0)
-        basis = RadialBasis(
-            min(self.n_basis, X.shape[0]),
-            width_scale=self.width_scale,
-            linear_features=self.linear_features,
-        )
-        return basis.fit(X, child).transform(X)
-
     # ------------------------------------------------------------------ fitting
     def fit(self, X: ArrayLike, U_ns: ArrayLike, U_ts: ArrayLike | None = None) -> ConstraintModel:
         """Fit the constraint vectors and choose their number.
@@ -293,11 +278,7 @@ class ConstraintModel(ConstraintPredictions, ActionEstimator):
         # same state (see the module notes); without U_ts they are zero
         # (``"selection"`` keeps raw ũ_ts and the tolerance rule: Λ J(x) is not a smooth
         # field that the split could be made in, and the arm's rule is unchanged)
-        variation = U_ts
-        if U_ts is not None and self.kind != "selection":
-            smooth = features if self.kind == "state_dependent" else self._smooth_features(X, rng)
-            with single_threaded_blas():
-                variation = task_variation(smooth, U_ts)
+        variation = varying_task_part(self, X, U_ts, features, rng)
         strict = (
             U_ts is not None and self.kind != "selection" and self.rank_objective == "combined"
         )
