@@ -28,9 +28,9 @@ from scipy.optimize import least_squares
 from threadpoolctl import threadpool_limits
 
 from cclearn import NullSpaceComponent, metrics
+from cclearn._basis import RadialBasis
+from cclearn._null_space import _cost, _Spectral, null_space_residuals
 from cclearn._optimize import minimise
-from cclearn.basis import RadialBasis
-from cclearn.null_space import _cost, _Spectral, null_space_residuals
 from cclearn.systems import make_arm
 
 CONSTRAINTS = ("xz", "xtheta", "ztheta")

@@ -11,7 +11,7 @@ from test_recordings import NORMAL, REAL, surface_recording, write_recording
 
 import cclearn
 from cclearn import recordings
-from cclearn.constraints import ConstraintModel
+from cclearn._constraints import ConstraintModel
 
 BASE = ("--positions", "x,y,z", "--time", "rosbagTimestamp", "--velocity-from-positions")
 

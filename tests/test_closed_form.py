@@ -11,7 +11,7 @@ from sklearn.exceptions import NotFittedError
 
 import cclearn
 from cclearn import ConstraintModel, ProjectionLearner
-from cclearn.closed_form import ClosedFormConstraint
+from cclearn._closed_form import ClosedFormConstraint
 from cclearn.metrics import npoe, nppe, subspace_distance
 from cclearn.systems import ThreeLinkArm, make_arm, make_synthetic, make_toy
 

@@ -7,8 +7,8 @@ from hypothesis.extra.numpy import arrays
 from numpy.testing import assert_allclose
 
 from cclearn._directions import chart_towards, complement_basis, framed_direction, orthogonalise
-from cclearn.hypersphere import angles_from_vector, unit_vector, unit_vector_jacobian
-from cclearn.objectives import vector_residuals
+from cclearn._hypersphere import angles_from_vector, unit_vector, unit_vector_jacobian
+from cclearn._objectives import vector_residuals
 
 angles = st.integers(2, 7).flatmap(
     lambda d: arrays(np.float64, (5, d - 1), elements=st.floats(-6, 6, allow_nan=False))
@@ -132,7 +132,7 @@ def test_objective_residual_derivatives_match_finite_differences():
 
 def test_constraint_vector_derivatives_match_finite_differences():
     """The two ways ConstraintModel builds a vector, differentiated analytically."""
-    from cclearn.constraints import _charted_direction
+    from cclearn._constraints import _charted_direction
 
     rng = np.random.default_rng(4)
     n, q = 6, 4

@@ -6,9 +6,9 @@ from conftest import outputs_by_thread_count
 from numpy.testing import assert_allclose
 
 from cclearn import NullSpaceComponent, ProjectionLearner
-from cclearn.basis import RadialBasis
+from cclearn._basis import RadialBasis
+from cclearn._null_space import null_space_residuals
 from cclearn.metrics import nnce
-from cclearn.null_space import null_space_residuals
 from cclearn.systems import make_toy
 
 
@@ -142,8 +142,8 @@ def test_fitted_diagnostics():
 def test_score_is_the_negative_normalised_cost_and_ranks_models():
     from sklearn.model_selection import KFold, cross_val_score
 
+    from cclearn._null_space import _cost
     from cclearn.metrics import total_variance
-    from cclearn.null_space import _cost
 
     train = make_toy(150, "limit_cycle", random_state=8)
     test = make_toy(150, "limit_cycle", theta=train.info["theta"], random_state=9)
@@ -162,7 +162,7 @@ def test_score_is_the_negative_normalised_cost_and_ranks_models():
 
 
 def test_spectral_coordinates_round_trip():
-    from cclearn.null_space import _Spectral
+    from cclearn._null_space import _Spectral
 
     rng = np.random.default_rng(11)
     features = (

@@ -4,9 +4,9 @@ import numpy as np
 from numpy.testing import assert_allclose
 from scipy.optimize import least_squares
 
+from cclearn._basis import RadialBasis
+from cclearn._null_space import null_space_residuals
 from cclearn._optimize import StructuredResiduals, gauss_newton_system, minimise
-from cclearn.basis import RadialBasis
-from cclearn.null_space import null_space_residuals
 
 
 def _problem(seed=0, n=60, q=2, m=5):
@@ -99,7 +99,7 @@ def test_step1_reaches_minpack_costs_from_the_same_starts():
     iterations (MINPACK: evaluations), our final cost is at most MINPACK's in the median
     and in most cases. The problem has many minima, so single starts may end in different
     ones either way (``benchmarks/step1_solvers.py`` measures the real sizes)."""
-    from cclearn.null_space import _Spectral
+    from cclearn._null_space import _Spectral
     from cclearn.systems import make_arm
 
     data = make_arm("xtheta", 10, random_state=1)

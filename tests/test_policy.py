@@ -7,7 +7,7 @@ from hypothesis import strategies as st
 
 import cclearn
 from cclearn import metrics
-from cclearn.policy import PolicyLearner, policy_residuals
+from cclearn._policy import PolicyLearner, policy_residuals
 from cclearn.systems import linear_policy, make_toy
 
 MODELS = ("rbf", "local_linear")

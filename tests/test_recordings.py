@@ -12,8 +12,8 @@ import pytest
 from numpy.testing import assert_allclose
 
 from cclearn import ClosedFormConstraint, recordings
+from cclearn._constraints import ConstraintModel
 from cclearn._tabular import read_csv_table
-from cclearn.constraints import ConstraintModel
 
 REAL = Path(__file__).resolve().parents[2] / "shared" / "data" / "planar_surface_circles.csv"
 NORMAL = np.array([0.3, -0.2, 0.9]) / np.linalg.norm([0.3, -0.2, 0.9])

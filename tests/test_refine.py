@@ -1,12 +1,12 @@
-"""The refinement of a learnt constraint by the observations (cclearn.refine)."""
+"""The refinement of a learnt constraint by the observations (cclearn._refine)."""
 
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
 from cclearn import ConstraintModel, NullSpaceComponent, ProjectionLearner
+from cclearn._refine import _angle_problem, refine_constraint
 from cclearn.experiments._common import projection_errors
-from cclearn.refine import _angle_problem, refine_constraint
 from cclearn.systems import ThreeLinkArm, make_arm, make_toy
 
 

@@ -6,8 +6,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from cclearn import ProjectionLearner
-from cclearn.policy import PolicyLearner
-from cclearn.simulate import constraint_projection, simulate
+from cclearn._policy import PolicyLearner
+from cclearn._simulate import constraint_projection, simulate
 from cclearn.systems import TASK_GAIN, limit_cycle_policy, make_toy
 
 

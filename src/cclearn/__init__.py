@@ -11,15 +11,16 @@ Formulation" (2016).
 """
 
 from . import metrics, recordings
+from ._closed_form import CLOSED_FORM_KINDS, ClosedFormConstraint
+from ._constraints import KINDS, ConstraintModel
+from ._null_space import NullSpaceComponent
+from ._objectives import OBJECTIVES
+from ._persistence import load, save
+from ._policy import PolicyLearner
+from ._projection import ProjectionLearner
+from ._refine import refine_constraint, refine_with_null_space
+from ._simulate import constraint_projection, simulate
 from ._step2 import IdentifiabilityWarning
-from .closed_form import CLOSED_FORM_KINDS, ClosedFormConstraint
-from .constraints import KINDS, ConstraintModel
-from .null_space import NullSpaceComponent
-from .objectives import OBJECTIVES
-from .persistence import load, save
-from .policy import PolicyLearner
-from .projection import ProjectionLearner
-from .simulate import simulate
 
 __version__ = "0.1.0"
 
@@ -33,9 +34,12 @@ __all__ = [
     "OBJECTIVES",
     "PolicyLearner",
     "ProjectionLearner",
+    "constraint_projection",
     "load",
     "metrics",
     "recordings",
+    "refine_constraint",
+    "refine_with_null_space",
     "save",
     "simulate",
     "__version__",

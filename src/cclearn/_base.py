@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from sklearn.base import BaseEstimator
 
-from .persistence import PersistenceMixin
+from ._persistence import PersistenceMixin
 
 __all__ = ["ActionEstimator"]
 

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from .hypersphere import unit_vector, unit_vector_jacobian
+from ._hypersphere import unit_vector, unit_vector_jacobian
 
 __all__ = [
     "Direction",

@@ -62,7 +62,7 @@ STOP_REASONS = {
     "xtol": "the step became smaller than xtol times the size of the weights",
     "cost_floor": "the cost reached the floor (a zero-residual fit)",
     "max_iter": "the iteration cap was reached before a convergence test passed",
-    "gtol": "the gradient became negligible (scipy.optimize.least_squares, in cclearn.refine)",
+    "gtol": "the gradient became negligible (scipy.optimize.least_squares, in cclearn._refine)",
     "no_descent": "no damped step lowered the cost (a minimum to machine precision)",
 }
 
@@ -240,7 +240,7 @@ def minimise(
     system : callable, optional
         Maps the evaluated residuals to (JᵀJ, Jᵀr) when the Jacobian is not the plain
         per-sample product that :func:`gauss_newton_system` assumes (used by
-        :mod:`cclearn.refine`, whose residuals are projected across samples).
+        :mod:`cclearn._refine`, whose residuals are projected across samples).
 
     Returns
     -------

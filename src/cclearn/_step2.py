@@ -10,6 +10,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ._basis import RadialBasis
 from ._optimize import single_threaded_blas
 from ._validation import (
     check_actions,
@@ -20,7 +21,6 @@ from ._validation import (
     check_same_rows,
     check_stack,
 )
-from .basis import RadialBasis
 
 __all__ = [
     "KINDS",

@@ -125,7 +125,7 @@ def nupe(Pi_true: ArrayLike, Pi_pred: ArrayLike) -> float:
     """Normalised unconstrained policy error (1 / N σ²_π) Σ_n ‖π_n − π̃_n‖².
 
     σ²_π is :func:`total_variance` of ``Pi_true``. Only the part of π inside the observed
-    null spaces can be learnt (see :mod:`cclearn.policy`), so NUPE can stay large under
+    null spaces can be learnt (see :mod:`cclearn._policy`), so NUPE can stay large under
     one constant constraint while :func:`ncpe` is small.
 
     Parameters

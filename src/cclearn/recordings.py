@@ -48,6 +48,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ._constraints import ConstraintModel
 from ._tabular import read_csv_table
 from ._validation import (
     check_choice,
@@ -55,7 +56,6 @@ from ._validation import (
     check_nonnegative_float,
     check_positive_int,
 )
-from .constraints import ConstraintModel
 
 __all__ = [
     "CleaningReport",
@@ -827,7 +827,7 @@ def fit_surface(
     check_choice(kind, "kind", ("state_independent", "state_dependent"))
     check_choice(method, "method", ("iterative", "closed_form"))
     if method == "closed_form":
-        from .closed_form import ClosedFormConstraint as estimator
+        from ._closed_form import ClosedFormConstraint as estimator
     else:
         estimator = ConstraintModel
     energy = float(np.sum(U**2))

@@ -1,7 +1,7 @@
 """Adaptation (paper §2 and §4.3): reuse a learnt Ñ and a learnt π̃ in new situations.
 
 From the training data alone — states and actions — a :class:`~cclearn.ProjectionLearner`
-learns ũ_ns and Ñ, and a :class:`~cclearn.policy.PolicyLearner` learns π̃ from ũ_ns. Test
+learns ũ_ns and Ñ, and a :class:`~cclearn._policy.PolicyLearner` learns π̃ from ũ_ns. Test
 start states are then rolled out under the ground truth and under the learnt pieces:
 
 =================  ===========================================  ==========================
@@ -15,7 +15,7 @@ scenario           ground truth                                 prediction
 
 A new constraint has to be given (it cannot be learnt without data under it); what is
 tested there is the learnt policy. Under one constant constraint π is observed only inside
-the null space (see :mod:`cclearn.policy`), so π̃ cannot transfer to N′; the ``pooled``
+the null space (see :mod:`cclearn._policy`), so π̃ cannot transfer to N′; the ``pooled``
 variant learns π̃ from data under three constraint angles, one ProjectionLearner per data
 set, which makes π identifiable.
 
@@ -46,9 +46,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .. import metrics
-from ..policy import PolicyLearner
-from ..projection import ProjectionLearner
-from ..simulate import constraint_projection, simulate
+from .._policy import PolicyLearner
+from .._projection import ProjectionLearner
+from .._simulate import constraint_projection, simulate
 from ..systems import (
     DEFAULT_GAIN,
     TASK_GAIN,
@@ -93,7 +93,7 @@ SCENARIOS = {
     "new_task": "new task",
     "both": "new constraint and task",
 }
-#: Policy models compared (see :class:`~cclearn.policy.PolicyLearner`).
+#: Policy models compared (see :class:`~cclearn._policy.PolicyLearner`).
 MODELS = ("rbf", "local_linear")
 TOY_POLICIES = {"limit_cycle": limit_cycle_policy, "linear": linear_policy}
 TOY_VARIANTS = {"single": "one angle", "pooled": "3 angles pooled"}

@@ -18,9 +18,9 @@ from typing import Any
 import numpy as np
 
 from .. import metrics
-from ..constraints import ConstraintModel
-from ..projection import ProjectionLearner
-from ..refine import refine_with_null_space
+from .._constraints import ConstraintModel
+from .._projection import ProjectionLearner
+from .._refine import refine_with_null_space
 from ..systems import SELECTION_MATRICES, ThreeLinkArm, make_arm
 from ..systems.arm import DEFAULT_DT
 from ._common import (
@@ -59,7 +59,7 @@ COARSE_DT = 0.1
 CONSTRAINTS = tuple(SELECTION_MATRICES)
 #: Method keys and their labels in the tables.
 METHODS = {"alpha": "learn α", "lambda": "learn Λ"}
-#: The two fits of each trial: the paper's method, and with :mod:`cclearn.refine`.
+#: The two fits of each trial: the paper's method, and with :mod:`cclearn._refine`.
 VARIANTS = {"paper": "paper", "refined": "refined"}
 #: Table 2 of the paper, raw values (the table's ×10⁻² applied).
 PAPER: dict[str, dict[str, Any]] = {
@@ -92,7 +92,7 @@ def fit_arm(
 ) -> tuple[ProjectionLearner, ConstraintModel]:
     """Fit "learn α" and, on its (ũ_ts, ũ_ns), "learn Λ"; return both models.
 
-    ``refine`` applies :mod:`cclearn.refine` to both (``False``: the paper's method
+    ``refine`` applies :mod:`cclearn._refine` to both (``False``: the paper's method
     alone). ``timings``, if given, receives the seconds of each fit under ``"alpha"`` and
     ``"lambda"`` (the latter step 2 and its refinement only).
     """
@@ -128,7 +128,7 @@ def _fit_lambda(alpha: ProjectionLearner, X, U) -> ConstraintModel:
 
 
 def _refine_lambda(selection: ConstraintModel, alpha: ProjectionLearner, X, U) -> None:
-    """Refine learn Λ in place (:mod:`cclearn.refine`) with α's step-1 basis, leaving α's
+    """Refine learn Λ in place (:mod:`cclearn._refine`) with α's step-1 basis, leaving α's
     ũ_ns as it is (learn Λ shares it)."""
     refine_with_null_space(
         selection,
@@ -141,7 +141,7 @@ def _refine_lambda(selection: ConstraintModel, alpha: ProjectionLearner, X, U) -
 
 
 def _refined(alpha, selection, X, U):
-    """Copies of both models refined by :mod:`cclearn.refine`."""
+    """Copies of both models refined by :mod:`cclearn._refine`."""
     alpha = copy.deepcopy(alpha).refine_fit(X, U)
     selection = copy.deepcopy(selection)
     _refine_lambda(selection, alpha, X, U)
@@ -223,7 +223,7 @@ def run(
     -------
     dict
         The content of the JSON file: per constraint and variant (``"paper"``: the
-        paper's method; ``"refined"``: with :mod:`cclearn.refine`) ``{"nnce": summary,
+        paper's method; ``"refined"``: with :mod:`cclearn._refine`) ``{"nnce": summary,
         "alpha": {"nppe": …, "npoe": …}, "lambda": {…}, "n_constraints": {"alpha": [per
         trial], "lambda": […]}, "seconds": summary, "per_trial": {…}}`` (a summary is
         ``{"mean", "sd", "median", "failed"}``), plus ``seconds``, ``trials``, ``seed``,
@@ -349,8 +349,8 @@ def format_markdown(summary: dict[str, Any], constraints: Sequence[str]) -> str:
         + "\nErrors are raw (not ×10⁻²), mean ± s.d. over trials on the test set, with the "
         f"median and the share of failed trials (error above {FAILURE_FACTOR:g}× the median); "
         "the paper's Table 2 values are divided by 100 to match. *paper* is the paper's "
-        "method; *refined* adds `cclearn.refine` (learn α and learn Λ each refined with "
-        "the observations; ũ_ns re-estimated from the refined α). NNCE is step 1's "
+        "method; *refined* adds `cclearn.refine_constraint` (learn α and learn Λ each "
+        "refined with the observations; ũ_ns re-estimated from the refined α). NNCE is step 1's "
         "(re-estimated for *refined*); learn Λ shares it. fit s: median seconds of one "
         "trial's fits (both methods; *refined* includes the paper's fits it starts from). "
         f"Run time {summary['seconds']:.1f} s.\n"

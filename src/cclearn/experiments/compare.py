@@ -8,7 +8,7 @@ training data:
 
 =====================  =========================================================
 ``iterative``          :class:`~cclearn.ConstraintModel` (Algorithm 1, Levenberg–Marquardt)
-``closed_form``        :class:`~cclearn.closed_form.ClosedFormConstraint`
+``closed_form``        :class:`~cclearn._closed_form.ClosedFormConstraint`
 =====================  =========================================================
 
 each on the learnt (ũ_ts, ũ_ns) of step 1 and on the true (u_ts, u_ns), the latter
@@ -33,9 +33,9 @@ from typing import Any
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from ..closed_form import ClosedFormConstraint
-from ..constraints import ConstraintModel
-from ..null_space import NullSpaceComponent
+from .._closed_form import ClosedFormConstraint
+from .._constraints import ConstraintModel
+from .._null_space import NullSpaceComponent
 from ..systems import SELECTION_MATRICES, TOY_POLICIES, ThreeLinkArm, make_arm, make_toy
 from ._common import (
     format_value,

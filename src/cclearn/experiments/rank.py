@@ -17,8 +17,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..constraints import ConstraintModel
-from ..objectives import OBJECTIVES
+from .._constraints import ConstraintModel
+from .._objectives import OBJECTIVES
 from ._common import (
     markdown_table,
     prepare_output,

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from .. import metrics
-from ..projection import ProjectionLearner
+from .._projection import ProjectionLearner
 from ..systems import TOY_POLICIES, make_toy
 from ._common import (
     FAILURE_FACTOR,
@@ -58,7 +58,7 @@ PAPER: dict[str, dict[str, dict[str, float | None]]] = {
 
 
 #: The fits of each trial: the paper's method (16 RBFs), the same refined with
-#: :mod:`cclearn.refine`, and refined with the basis chosen by held-out cost.
+#: :mod:`cclearn._refine`, and refined with the basis chosen by held-out cost.
 VARIANTS = {
     "paper": "paper (16 RBFs)",
     "refined": "refined (16 RBFs)",
@@ -207,8 +207,8 @@ def format_markdown(summary: dict[str, Any], policies: Sequence[str]) -> str:
         + "\nErrors are raw (not ×10⁻²), mean ± s.d. over trials on the test set, with the "
         f"median and the share of failed trials (error above {FAILURE_FACTOR:g}× the median); "
         "the paper's Table 1 values are divided by 100 to match. *paper*: the paper's method "
-        "with its 16 RBFs; *refined*: the same with `cclearn.refine`; *basis selected*: "
-        f"refined, with n_basis in {basis['n_basis']} and width_scale in "
+        "with its 16 RBFs; *refined*: the same with `cclearn.refine_constraint`; "
+        f"*basis selected*: refined, with n_basis in {basis['n_basis']} and width_scale in "
         f"{basis['width_scale']} chosen by step 1's held-out cost. "
         f"Run time {summary['seconds']:.1f} s.\n"
     )

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._directions import orthogonalise
-from ..hypersphere import unit_vector
+from .._hypersphere import unit_vector
 from ._dataset import ConstrainedDataset
 from ._validation import _rng
 

@@ -56,6 +56,7 @@ from numpy.typing import ArrayLike, NDArray
 from sklearn.utils.validation import check_is_fitted
 
 from ._base import ActionEstimator
+from ._basis import RadialBasis
 from ._optimize import LMResult, StructuredResiduals, minimise, single_threaded_blas
 from ._validation import (
     check_actions,
@@ -65,7 +66,6 @@ from ._validation import (
     check_same_rows,
     make_rng,
 )
-from .basis import RadialBasis
 from .metrics import total_variance
 
 __all__ = ["NullSpaceComponent", "null_space_residuals", "spectral_stages"]

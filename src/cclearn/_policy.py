@@ -60,6 +60,7 @@ from scipy.spatial.distance import cdist
 from sklearn.utils.validation import check_is_fitted
 
 from ._base import ActionEstimator
+from ._basis import RadialBasis
 from ._validation import (
     check_choice,
     check_matrix,
@@ -68,7 +69,6 @@ from ._validation import (
     check_same_rows,
     make_rng,
 )
-from .basis import RadialBasis
 
 __all__ = ["MODELS", "PolicyLearner", "policy_residuals"]
 

@@ -3,7 +3,7 @@
 Algorithm 1, line 1 is :class:`~cclearn.NullSpaceComponent` (eq. ``learn-uns``); the rest
 is :class:`~cclearn.ConstraintModel` fitted on ũ_ns and ũ_ts = u − ũ_ns, or with
 ``method="closed_form"`` the eigen-decomposition estimator
-:class:`~cclearn.closed_form.ClosedFormConstraint` (Armesto et al., 2018).
+:class:`~cclearn._closed_form.ClosedFormConstraint` (Armesto et al., 2018).
 """
 
 from __future__ import annotations
@@ -15,10 +15,10 @@ from numpy.typing import ArrayLike, NDArray
 from sklearn.utils.validation import check_is_fitted
 
 from ._base import ActionEstimator
+from ._constraints import ConstraintModel
+from ._null_space import NullSpaceComponent, _candidates
+from ._refine import REFINABLE_KINDS, refine_with_null_space
 from ._validation import check_actions, check_choice, check_matrix, check_same_rows, make_rng
-from .constraints import ConstraintModel
-from .null_space import NullSpaceComponent, _candidates
-from .refine import REFINABLE_KINDS, refine_with_null_space
 
 __all__ = ["METHODS", "ProjectionLearner"]
 
@@ -53,11 +53,11 @@ class ProjectionLearner(ActionEstimator):
         Seeds both steps.
     method : {"iterative", "closed_form"}, default="iterative"
         Step 2: the paper's :class:`ConstraintModel` (Algorithm 1, Levenberg–Marquardt) or
-        :class:`~cclearn.closed_form.ClosedFormConstraint` (eigen-decompositions).
+        :class:`~cclearn._closed_form.ClosedFormConstraint` (eigen-decompositions).
 
     refine : {"auto", True, False}, default="auto"
         After step 2, refine the constraint with the observations themselves
-        (:mod:`cclearn.refine`): Ñ u must be a smooth function of x, which holds exactly
+        (:mod:`cclearn._refine`): Ñ u must be a smooth function of x, which holds exactly
         for the true Ñ. Then ũ_ns is re-estimated as the smooth fit of Ñ u. Supported for
         the iterative step 2 (every kind); ``"auto"`` refines there and skips the closed
         form, ``True`` raises for it.
@@ -68,7 +68,7 @@ class ProjectionLearner(ActionEstimator):
         Fitted step 1 (after a refinement, its ``weights_`` are the refined ũ_ns).
     refinement_ : dict or None
         ``cost_before`` and ``cost_after`` (the unexplained share of Ñ u, see
-        :mod:`cclearn.refine`) and ``n_evaluations``; None when not refined.
+        :mod:`cclearn._refine`) and ``n_evaluations``; None when not refined.
     constraint_ : ConstraintModel or ClosedFormConstraint
         Fitted step 2.
     n_constraints_ : int
@@ -129,7 +129,7 @@ class ProjectionLearner(ActionEstimator):
         n_basis = _candidates(self.n_basis)[0]
         width_scale = _candidates(self.width_scale)[0]
         if self.method == "closed_form":
-            from .closed_form import ClosedFormConstraint
+            from ._closed_form import ClosedFormConstraint
 
             closed_form = ClosedFormConstraint(
                 self.kind,
@@ -192,7 +192,7 @@ class ProjectionLearner(ActionEstimator):
         return self
 
     def refine_fit(self, X: ArrayLike, U: ArrayLike) -> ProjectionLearner:
-        """Refine the fitted constraint with the training data (:mod:`cclearn.refine`).
+        """Refine the fitted constraint with the training data (:mod:`cclearn._refine`).
 
         ``fit`` calls this itself unless ``refine=False``; call it on such a model to
         compare the paper's method with its refinement on one fit.

@@ -88,6 +88,7 @@ from numpy.typing import ArrayLike, NDArray
 from sklearn.utils.validation import check_is_fitted
 
 from ._base import ActionEstimator
+from ._basis import RadialBasis
 from ._optimize import single_threaded_blas
 from ._step2 import (
     KINDS,
@@ -103,7 +104,6 @@ from ._validation import (
     check_nonnegative_float,
     make_rng,
 )
-from .basis import RadialBasis
 
 __all__ = ["ClosedFormConstraint", "CLOSED_FORM_KINDS"]
 

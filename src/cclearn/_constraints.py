@@ -34,6 +34,7 @@ from numpy.typing import ArrayLike, NDArray
 from sklearn.utils.validation import check_is_fitted
 
 from ._base import ActionEstimator
+from ._basis import RadialBasis
 from ._directions import (
     Direction,
     chart_towards,
@@ -42,6 +43,9 @@ from ._directions import (
     orthogonalise,
     selection_rows,
 )
+from ._hypersphere import unit_vector, unit_vector_jacobian
+from ._null_space import _screening_subset
+from ._objectives import OBJECTIVES, objective_terms, vector_residuals
 from ._optimize import (
     LMResult,
     StructuredResiduals,
@@ -65,10 +69,6 @@ from ._validation import (
     check_positive_int,
     make_rng,
 )
-from .basis import RadialBasis
-from .hypersphere import unit_vector, unit_vector_jacobian
-from .null_space import _screening_subset
-from .objectives import OBJECTIVES, objective_terms, vector_residuals
 
 __all__ = ["ConstraintModel", "KINDS"]
 

@@ -21,7 +21,7 @@ of its rows. For the toy system with constraint normal α̂ and attractor b = β
 v(x) = α̂ b(x).
 
 A fitted :class:`~cclearn.ProjectionLearner`'s ``predict_projection`` and a fitted
-:class:`~cclearn.policy.PolicyLearner`'s ``predict`` plug straight in. For the three-link
+:class:`~cclearn._policy.PolicyLearner`'s ``predict`` plug straight in. For the three-link
 arm, whose action is the joint velocity and whose task is given in end-effector space, use
 :func:`cclearn.systems.rollout`, which maps ṙ_des through the Jacobian.
 """

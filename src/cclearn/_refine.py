@@ -36,9 +36,9 @@ from numpy.typing import NDArray
 from scipy.optimize import least_squares
 
 from ._directions import selection_rows
+from ._hypersphere import unit_vector, unit_vector_jacobian
 from ._optimize import StructuredResiduals, minimise, single_threaded_blas
 from ._validation import make_rng
-from .hypersphere import unit_vector, unit_vector_jacobian
 
 __all__ = [
     "REFINABLE_KINDS",

@@ -36,8 +36,8 @@ _META_KEY = "__metadata__"
 #: Estimators that save themselves through the hooks of :class:`PersistenceMixin`, by
 #: class name → the module defining them (imported only when a file names the class).
 _HOOKED_CLASSES: dict[str, str] = {
-    "ClosedFormConstraint": "cclearn.closed_form",
-    "PolicyLearner": "cclearn.policy",
+    "ClosedFormConstraint": "cclearn._closed_form",
+    "PolicyLearner": "cclearn._policy",
 }
 
 
@@ -78,7 +78,7 @@ def _basis_state(basis, prefix: str, arrays: dict) -> dict | None:
 
 
 def _basis_from_state(meta: dict | None, prefix: str, arrays: dict):
-    from .basis import RadialBasis
+    from ._basis import RadialBasis
 
     if meta is None:
         return None
@@ -107,9 +107,9 @@ def _params(estimator) -> dict:
 
 
 def _state(estimator, prefix: str, arrays: dict) -> dict:
-    from .constraints import ConstraintModel
-    from .null_space import NullSpaceComponent
-    from .projection import ProjectionLearner
+    from ._constraints import ConstraintModel
+    from ._null_space import NullSpaceComponent
+    from ._projection import ProjectionLearner
 
     meta: dict[str, Any] = {"class": type(estimator).__name__, "params": _params(estimator)}
     if hasattr(estimator, "_persist_state"):
@@ -168,9 +168,9 @@ def _state(estimator, prefix: str, arrays: dict) -> dict:
 
 
 def _from_state(meta: dict, prefix: str, arrays: dict, jacobian):
-    from .constraints import ConstraintModel
-    from .null_space import NullSpaceComponent
-    from .projection import ProjectionLearner
+    from ._constraints import ConstraintModel
+    from ._null_space import NullSpaceComponent
+    from ._projection import ProjectionLearner
 
     classes = {
         "NullSpaceComponent": NullSpaceComponent,
