@@ -33,6 +33,7 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ._linalg import null_space_projection
 from ._validation import check_matrix, check_nonnegative_float, check_positive_int
 
 __all__ = ["constraint_projection", "simulate"]
@@ -85,13 +86,12 @@ def constraint_projection(constraint: ArrayLike | StateFunction) -> StateFunctio
                     f"constraint(x) must return shape ({X.shape[0]}, S, {X.shape[1]}); "
                     f"got {A.shape}."
                 )
-            return np.eye(X.shape[1]) - np.linalg.pinv(A) @ A
+            return null_space_projection(A)
 
         return projection
 
     A = check_matrix(constraint, "constraint")
-    N = np.eye(A.shape[1]) - np.linalg.pinv(A) @ A
-    N = 0.5 * (N + N.T)
+    N = null_space_projection(A)
 
     def constant(X: NDArray[np.float64]) -> NDArray[np.float64]:
         if X.shape[1] != N.shape[0]:

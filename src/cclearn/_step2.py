@@ -11,6 +11,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ._basis import RadialBasis
+from ._linalg import null_space_projection
 from ._optimize import single_threaded_blas
 from ._validation import (
     check_actions,
@@ -167,7 +168,7 @@ class ConstraintPredictions:
             Symmetric, idempotent, of rank n_action − S.
         """
         rows = self._rows(X)
-        return np.eye(self.n_action_) - np.einsum("nsq,nsr->nqr", rows, rows)
+        return null_space_projection(rows, orthonormal_rows=True)
 
 
 class IdentifiabilityWarning(UserWarning):

@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from .._linalg import null_space_projection
 from ..systems import DEFAULT_GAIN, ThreeLinkArm, make_arm, rollout, selection_rows
 from ._common import (
     markdown_table,
@@ -55,7 +56,7 @@ SCENARIOS = {
 def _true_projection(arm: ThreeLinkArm, rows: NDArray[np.float64]):
     def projection(q: NDArray[np.float64]) -> NDArray[np.float64]:
         A = np.einsum("sj,njk->nsk", rows, arm.jacobian(q))
-        return np.eye(3) - np.linalg.pinv(A) @ A
+        return null_space_projection(A)
 
     return projection
 

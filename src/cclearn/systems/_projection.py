@@ -12,6 +12,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from .._linalg import null_space_projection
+
 __all__ = ["constrained_action"]
 
 
@@ -41,11 +43,7 @@ def constrained_action(
         Projections ``I - A⁺ A``.
     """
     A_pinv = np.linalg.pinv(A)
-    n_action = A.shape[-1]
-    N = np.eye(n_action) - A_pinv @ A
-    # Symmetrise: N is symmetric in exact arithmetic; removing rounding asymmetry
-    # keeps the ground truth usable as a reference in tight tolerance checks.
-    N = 0.5 * (N + np.swapaxes(N, -1, -2))
+    N = null_space_projection(A)
     U_ts = np.einsum("nas,ns->na", A_pinv, b)
     U_ns = np.einsum("nab,nb->na", N, Pi)
     return U_ts + U_ns, U_ts, U_ns, N

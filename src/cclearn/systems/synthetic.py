@@ -12,6 +12,7 @@ import numpy as np
 
 from .._directions import orthogonalise
 from .._hypersphere import unit_vector
+from .._linalg import null_space_projection
 from ._dataset import ConstrainedDataset
 from ._validation import _rng
 
@@ -74,7 +75,7 @@ def make_synthetic(
         rows = np.concatenate([rows, alpha[:, None, :]], axis=1)
     b = rng.standard_normal((n_samples, n_constraints))
     Pi = rng.standard_normal((n_samples, n_action))
-    N = np.eye(n_action) - np.einsum("nsq,nsr->nqr", rows, rows)
+    N = null_space_projection(rows, orthonormal_rows=True)
     U_ts = np.einsum("nsq,ns->nq", rows, b)
     U_ns = np.einsum("nqr,nr->nq", N, Pi)
     return ConstrainedDataset(
