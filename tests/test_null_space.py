@@ -179,7 +179,7 @@ def test_spectral_coordinates_round_trip():
     "params, message",
     [
         ({"n_folds": 1}, "n_folds must be at least 2"),
-        ({"n_restarts": 2.5}, "n_restarts must be a whole number"),
+        ({"n_restarts": 2.5}, "n_restarts must be a non-negative integer"),
         ({"growth": 1.0}, "growth must be above 1"),
         ({"rcond": 0.0}, "rcond must lie in"),
         ({"first_rcond": 1e-12}, "first_rcond must be at least rcond"),

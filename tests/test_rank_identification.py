@@ -48,7 +48,7 @@ def test_generator_task_modes():
         ({"task": "random"}, "task must be one of"),
         ({"n_constraints": 3}, "n_constraints must be an integer from 1 to 2"),
         ({"surface": "sphere", "n_constraints": 2}, "from 1 to 1 for surface='sphere'"),
-        ({"n_trajectories": 0}, "n_trajectories must be an integer >= 1, got 0"),
+        ({"n_trajectories": 0}, "n_trajectories must be a positive integer; got 0"),
         ({"dt": -0.1}, "dt must be > 0"),
     ],
 )

@@ -135,3 +135,48 @@ def test_callers_arrays_are_not_modified(toy):
     states = data.X.copy()
     ConstraintModel("selection", jacobian=jacobian).fit(states, data.U_ns, data.U_ts)
     assert np.array_equal(states, data.X)
+
+
+# ------------------------------------------------------------ one rule for counts and seeds
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda: NullSpaceComponent(5, n_restarts=2.5, random_state=0),
+        lambda: ConstraintModel("state_independent", n_restarts=2.5, random_state=0),
+        lambda: NullSpaceComponent(5, n_restarts=True, random_state=0),
+        lambda: NullSpaceComponent(5.0, random_state=0),
+    ],
+)
+def test_non_integer_counts_are_rejected_not_truncated(make, toy):
+    with pytest.raises(ValueError, match="integer"):
+        if isinstance(make(), ConstraintModel):
+            make().fit(toy.X, toy.U_ns, toy.U_ts)
+        else:
+            make().fit(toy.X, toy.U)
+
+
+@pytest.mark.parametrize("bad", [1.5, "0", True, [1, 2]])
+def test_one_rule_for_random_state(bad, toy):
+    """Estimators and simulated systems accept and reject the same random_state values."""
+    with pytest.raises(ValueError, match="random_state must be None, an int"):
+        NullSpaceComponent(5, random_state=bad).fit(toy.X, toy.U)
+    with pytest.raises(ValueError, match="random_state must be None, an int"):
+        make_toy(10, "linear", random_state=bad)
+
+
+def test_random_state_kinds_accepted_everywhere(toy):
+    for seed in (3, np.int64(3), np.random.RandomState(3), np.random.default_rng(3)):
+        make_toy(10, "linear", random_state=seed)
+        NullSpaceComponent(5, max_iter=1, random_state=seed).fit(toy.X, toy.U)
+
+
+def test_the_two_integer_streams_are_the_documented_ones():
+    from sklearn.utils import check_random_state
+
+    from cclearn._validation import make_rng
+
+    assert make_rng(7, stream="data").random() == np.random.default_rng(7).random()
+    seed = check_random_state(7).randint(np.iinfo(np.int32).max)
+    assert make_rng(7).random() == np.random.default_rng(seed).random()
+    with pytest.raises(ValueError, match="stream"):
+        make_rng(7, stream="other")

@@ -65,7 +65,7 @@ from ._step2 import (
 from ._validation import (
     check_choice,
     check_matrix,
-    check_nonnegative_float,
+    check_nonnegative_int,
     check_positive_int,
     make_rng,
 )
@@ -215,7 +215,7 @@ class ConstraintModel(ConstraintPredictions, ActionEstimator):
         check_common_params(self, KINDS)
         check_choice(self.objective, "objective", OBJECTIVES)
         check_choice(self.rank_objective, "rank_objective", OBJECTIVES)
-        check_nonnegative_float(self.n_restarts, "n_restarts")
+        check_nonnegative_int(self.n_restarts, "n_restarts")
         check_positive_int(self.screen_iter, "screen_iter")
         check_positive_int(self.max_iter, "max_iter")
 

@@ -62,6 +62,7 @@ from ._validation import (
     check_actions,
     check_matrix,
     check_nonnegative_float,
+    check_nonnegative_int,
     check_positive_int,
     check_same_rows,
     make_rng,
@@ -388,10 +389,8 @@ class NullSpaceComponent(ActionEstimator):
                 raise ValueError("width_scale must be positive; got 0.")
         check_positive_int(self.screen_iter, "screen_iter")
         check_positive_int(self.max_iter, "max_iter")
-        check_nonnegative_float(self.n_restarts, "n_restarts")
+        check_nonnegative_int(self.n_restarts, "n_restarts")
         check_nonnegative_float(self.min_energy, "min_energy")
-        if int(self.n_restarts) != self.n_restarts:
-            raise ValueError(f"n_restarts must be a whole number; got {self.n_restarts!r}.")
         n_folds = check_positive_int(self.n_folds, "n_folds")
         if n_folds < 2:
             raise ValueError(f"n_folds must be at least 2; got {n_folds}.")

@@ -1,12 +1,18 @@
 """One family of input validators used by every public entry point.
 
 Each ``check_*`` function returns a new float64 array (the caller's array is never
-modified or aliased) and raises :class:`ValueError` saying what was expected, what came,
-and what to do about it.
+modified or aliased) or a plain Python number, and raises :class:`ValueError` saying what
+was expected, what came, and what to do about it. Counts are integers: ``2.5`` restarts or
+basis functions are an error, never truncated (``True``/``False`` are not counts either).
+
+``random_state`` follows one rule everywhere (estimators, simulated systems, experiments):
+None, an int, a ``numpy.random.RandomState`` or a ``numpy.random.Generator``; anything else
+is a ``ValueError``. See :func:`make_rng`.
 """
 
 from __future__ import annotations
 
+from numbers import Integral, Real
 from typing import Any
 
 import numpy as np
@@ -18,8 +24,12 @@ __all__ = [
     "check_stack",
     "check_choice",
     "check_positive_int",
+    "check_nonnegative_int",
     "check_nonnegative_float",
+    "check_positive_real",
+    "check_matrix_rows",
     "check_actions",
+    "check_random_state_value",
     "make_rng",
 ]
 
@@ -143,12 +153,23 @@ def check_choice(value: Any, name: str, choices: tuple[str, ...]) -> str:
     return value
 
 
+def _is_count(value: Any) -> bool:
+    return not isinstance(value, bool) and isinstance(value, Integral)
+
+
 def check_positive_int(value: Any, name: str, *, allow_none: bool = False) -> int | None:
-    """Check that ``value`` is an int >= 1 (or None when allowed)."""
+    """Check that ``value`` is an integer >= 1 (or None when allowed); return it as int."""
     if value is None and allow_none:
         return None
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+    if not _is_count(value) or value < 1:
         raise ValueError(f"{name} must be a positive integer; got {value!r}.")
+    return int(value)
+
+
+def check_nonnegative_int(value: Any, name: str) -> int:
+    """Check that ``value`` is an integer >= 0; return it as int."""
+    if not _is_count(value) or value < 0:
+        raise ValueError(f"{name} must be a non-negative integer; got {value!r}.")
     return int(value)
 
 
@@ -161,6 +182,50 @@ def check_nonnegative_float(value: Any, name: str) -> float:
     if not np.isfinite(out) or out < 0:
         raise ValueError(f"{name} must be a non-negative finite number; got {value!r}.")
     return out
+
+
+def check_positive_real(value: Any, name: str) -> float:
+    """Check that ``value`` is a finite real number > 0; return it as float."""
+    if isinstance(value, bool) or not isinstance(value, Real) or not np.isfinite(value):
+        raise ValueError(f"{name} must be a finite positive number; got {value!r}.")
+    if value <= 0:
+        raise ValueError(f"{name} must be > 0; got {value!r}.")
+    return float(value)
+
+
+def check_matrix_rows(
+    values: ArrayLike, n_columns: int, name: str
+) -> tuple[NDArray[np.float64], bool]:
+    """Return a float64 copy of ``values`` as finite rows of length ``n_columns``.
+
+    Parameters
+    ----------
+    values : array-like of shape (n_samples, n_columns) or (n_columns,)
+        A single row is accepted and promoted to shape (1, n_columns).
+    n_columns : int
+        Required length of every row.
+    name : str
+        Name used in error messages.
+
+    Returns
+    -------
+    rows : ndarray of shape (n_samples, n_columns)
+        A new float64 array (the caller's array is never modified).
+    was_single : bool
+        True if ``values`` was one row of shape (n_columns,).
+    """
+    rows = _as_float_array(values, name)
+    was_single = rows.ndim == 1
+    if was_single:
+        rows = rows[np.newaxis, :]
+    if rows.ndim != 2 or rows.shape[1] != n_columns:
+        raise ValueError(
+            f"{name} must have shape (n_samples, {n_columns}) or ({n_columns},); "
+            f"got shape {np.shape(values)}."
+        )
+    if not np.all(np.isfinite(rows)):
+        raise ValueError(f"{name} must contain only finite values (found NaN or inf).")
+    return rows, was_single
 
 
 def check_actions(
@@ -189,14 +254,48 @@ def check_actions(
     return out
 
 
-def make_rng(random_state: Any) -> np.random.Generator:
-    """Turn a scikit-learn style ``random_state`` into a NumPy Generator.
+def check_random_state_value(random_state: Any, name: str = "random_state") -> None:
+    """Raise ``ValueError`` unless ``random_state`` is None, an int (not a bool), a
+    ``numpy.random.RandomState`` or a ``numpy.random.Generator``."""
+    if random_state is None or _is_count(random_state):
+        return
+    if isinstance(random_state, (np.random.RandomState, np.random.Generator)):
+        return
+    raise ValueError(
+        f"{name} must be None, an int, a numpy.random.RandomState or a "
+        f"numpy.random.Generator; got {type(random_state).__name__} {random_state!r}."
+    )
 
-    ``None``, an int or a ``numpy.random.RandomState`` are accepted, as by
-    :func:`sklearn.utils.check_random_state`; a ``numpy.random.Generator`` is used as is.
+
+def make_rng(random_state: Any, *, stream: str = "estimator") -> np.random.Generator:
+    """Turn ``random_state`` into a NumPy Generator (the one rule of the package).
+
+    Parameters
+    ----------
+    random_state : None, int, numpy.random.RandomState or numpy.random.Generator
+        A Generator is used as is (so one generator can be threaded through several
+        calls); None gives fresh OS entropy; anything else is a ``ValueError``.
+    stream : {"estimator", "data"}, default="estimator"
+        How an int or a RandomState becomes a Generator. ``"estimator"`` (the fits):
+        through :func:`sklearn.utils.check_random_state`, whose first 31-bit draw seeds
+        ``numpy.random.default_rng``, as scikit-learn estimators seed theirs.
+        ``"data"`` (the simulated systems): an int seeds ``default_rng`` directly (a
+        RandomState gives its first draw). Both mappings are kept so that every published
+        result reproduces to the digit.
+
+    Returns
+    -------
+    numpy.random.Generator
     """
+    check_random_state_value(random_state)
     if isinstance(random_state, np.random.Generator):
         return random_state
+    if stream == "data":
+        if isinstance(random_state, np.random.RandomState):
+            random_state = int(random_state.randint(np.iinfo(np.int32).max))
+        return np.random.default_rng(None if random_state is None else int(random_state))
+    if stream != "estimator":
+        raise ValueError(f"stream must be 'estimator' or 'data'; got {stream!r}.")
     from sklearn.utils import check_random_state
 
     seed = check_random_state(random_state).randint(np.iinfo(np.int32).max)

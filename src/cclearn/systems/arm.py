@@ -41,9 +41,9 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .._validation import check_matrix_rows, check_positive_int, check_positive_real, make_rng
 from ._dataset import ConstrainedDataset
 from ._projection import constrained_action
-from ._validation import _rng, check_matrix_rows, check_positive_int, check_positive_real
 
 __all__ = [
     "DEFAULT_DT",
@@ -379,7 +379,7 @@ def make_arm(
     dt = check_positive_real(dt, "dt")
     gain = check_positive_real(gain, "gain")
     arm = ThreeLinkArm() if arm is None else arm
-    rng = _rng(random_state)
+    rng = make_rng(random_state, stream="data")
 
     start_states = np.deg2rad(rng.uniform(_START_LOW_DEG, _START_HIGH_DEG, (n_trajectories, 3)))
     targets = _draw_targets(rng, n_trajectories, arm, constraint)

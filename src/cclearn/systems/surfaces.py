@@ -36,9 +36,9 @@ from numbers import Integral
 
 import numpy as np
 
+from .._validation import check_positive_int, check_positive_real, make_rng
 from ._dataset import ConstrainedDataset
 from ._projection import constrained_action
-from ._validation import _rng, check_positive_int, check_positive_real
 
 __all__ = ["SURFACES", "TASK_MODES", "make_point_on_surface"]
 
@@ -144,7 +144,7 @@ def make_point_on_surface(
     n_constraints = int(n_constraints)
     dt = check_positive_real(dt, "dt")
     gain = check_positive_real(gain, "gain")
-    rng = _rng(random_state)
+    rng = make_rng(random_state, stream="data")
 
     attractor = rng.uniform(-1.0, 1.0, n_action)
     skew = rng.standard_normal((n_action, n_action))

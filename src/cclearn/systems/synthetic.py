@@ -13,8 +13,8 @@ import numpy as np
 from .._directions import orthogonalise
 from .._hypersphere import unit_vector
 from .._linalg import null_space_projection
+from .._validation import make_rng
 from ._dataset import ConstrainedDataset
-from ._validation import _rng
 
 __all__ = ["make_synthetic"]
 
@@ -60,7 +60,7 @@ def make_synthetic(
         )
     if n_samples < 1:
         raise ValueError(f"n_samples must be positive; got {n_samples}.")
-    rng = _rng(random_state)
+    rng = make_rng(random_state, stream="data")
     X = rng.uniform(-1.0, 1.0, (n_samples, n_state))
     rows = np.zeros((n_samples, 0, n_action))
     offsets = rng.uniform(0.3, np.pi - 0.3, (n_constraints, n_action - 1))

@@ -22,9 +22,9 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .._validation import check_matrix_rows, check_positive_int, make_rng
 from ._dataset import ConstrainedDataset
 from ._projection import constrained_action
-from ._validation import _rng, check_matrix_rows, check_positive_int
 
 __all__ = [
     "TASK_GAIN",
@@ -173,7 +173,7 @@ def make_toy(
         raise ValueError(f"policy must be one of {TOY_POLICIES}, got {policy!r}.")
     if not np.isfinite(noise) or noise < 0:
         raise ValueError(f"noise must be a finite fraction >= 0, got {noise!r}.")
-    rng = _rng(random_state)
+    rng = make_rng(random_state, stream="data")
 
     if theta is None:
         # 1 - U[0, 1) lies in (0, 1], giving θ ~ U(0, π] as in the paper.
