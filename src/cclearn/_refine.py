@@ -233,8 +233,11 @@ def refine_with_null_space(
     if len(X) > REFINE_SAMPLES:
         rows = np.sort(make_rng(random_state).choice(len(X), REFINE_SAMPLES, replace=False))
         X, U = X[rows], U[rows]
-    spectral, k = null_space._smooth_coordinates(X)
+    # one BLAS thread: the same seed then gives the same model whatever the thread count
+    # (the SVD of the smooth basis differed in its last bits between 1 and 2 threads
+    # with NumPy 1.24's OpenBLAS)
     with single_threaded_blas():
+        spectral, k = null_space._smooth_coordinates(X)
         result = refine_constraint(constraint, X, U, spectral.left[:, :k])
     if update_null_space:
         null_space.weights_ = spectral.to_weights(result.coefficients)
