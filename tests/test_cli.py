@@ -15,7 +15,7 @@ from numpy.testing import assert_allclose
 
 import cclearn
 from cclearn._tabular import read_columns, write_columns
-from cclearn.systems import ThreeLinkArm, make_arm, make_toy
+from cclearn.systems import make_toy
 
 N_SAMPLES = 60
 
@@ -228,35 +228,6 @@ def test_demo_writes_numbers_and_figures(tmp_path):
     assert table[0].split()[:3] == ["constraint", "method", "S"]
     rows = [line.split() for line in table if line.split()[:1] in (["xz"], ["xtheta"], ["ztheta"])]
     assert [row[1:3] for row in rows] == [["learn", "α"], ["learn", "Λ"]] * 3
-
-
-def test_demo_lambda_equals_a_full_selection_learner(tmp_path):
-    """Reusing step 1 of the α learner must give what the Λ learner itself would."""
-    from cclearn.cli import run_demo
-
-    seed, n_trajectories, n_basis = 4, 3, 10
-    summary = run_demo(
-        tmp_path, seed=seed, n_trajectories=n_trajectories, n_basis=n_basis,
-        constraints=("xtheta",), progress=False,
-    )  # fmt: skip
-    record = next(r for r in summary["results"] if r["method"] == "lambda")
-    arm = ThreeLinkArm()
-    train = make_arm("xtheta", n_trajectories, random_state=seed)
-    test_rng = np.random.default_rng(np.random.SeedSequence(seed).spawn(1)[0])
-    test = make_arm("xtheta", n_trajectories, random_state=test_rng)
-    learner = cclearn.ProjectionLearner(
-        kind="selection", jacobian=arm.jacobian, n_basis=n_basis, random_state=seed
-    ).fit(train.X, train.U)
-    projection = learner.predict_projection(test.X)
-    assert record["n_constraints"] == learner.n_constraints_
-    assert_allclose(
-        record["nppe"], cclearn.metrics.nppe(test.N, projection, test.Pi, test.U), rtol=1e-9
-    )
-    assert_allclose(
-        record["npoe"],
-        cclearn.metrics.npoe(projection, test.U_ns, test.U_ts, test.U),
-        rtol=1e-9,
-    )
 
 
 # ------------------------------------------------------------------ data files

@@ -1,4 +1,5 @@
-"""The experiment runners of ``cclearn reproduce``, end to end with few trials."""
+"""The experiment runners (of ``cclearn reproduce`` and ``cclearn demo``) and their figures,
+end to end with few trials."""
 
 from __future__ import annotations
 
@@ -8,18 +9,22 @@ import sys
 
 import numpy as np
 import pytest
+from numpy.testing import assert_allclose
 
+import cclearn
 from cclearn import cli
 from cclearn.experiments import (
     EXPERIMENTS,
     arm,
+    demo,
     rank,
     sweep_noise,
     sweep_size,
     toy,
     trajectories,
 )
-from cclearn.experiments._common import split_seed, summarise, trial_seeds
+from cclearn.experiments._common import plot_errors, split_seed, summarise, trial_seeds
+from cclearn.systems import ThreeLinkArm, make_arm
 
 # small arm problems keep the suite fast; the bounds still fail for a broken learner
 ARM_SMALL = {"n_trajectories": 10, "n_basis": 30}
@@ -220,3 +225,68 @@ def test_cli_reproduce_bad_option_is_one_line(tmp_path, args, fragment):
     assert len(lines) == 1, result.stderr
     assert lines[0].startswith("cclearn: error: ") and fragment in lines[0]
     assert not list(tmp_path.iterdir())
+
+
+# ------------------------------------------------------------------------ demo
+def test_demo_lambda_equals_a_full_selection_learner(tmp_path):
+    """Reusing step 1 of the α learner must give what the Λ learner itself would."""
+    from cclearn.experiments import demo
+
+    seed, n_trajectories, n_basis = 4, 3, 10
+    summary = demo.run(
+        tmp_path, seed=seed, n_trajectories=n_trajectories, n_basis=n_basis,
+        constraints=("xtheta",), progress=False,
+    )  # fmt: skip
+    record = next(r for r in summary["results"] if r["method"] == "lambda")
+    arm = ThreeLinkArm()
+    train = make_arm("xtheta", n_trajectories, random_state=seed)
+    test_rng = np.random.default_rng(np.random.SeedSequence(seed).spawn(1)[0])
+    test = make_arm("xtheta", n_trajectories, random_state=test_rng)
+    learner = cclearn.ProjectionLearner(
+        kind="selection", jacobian=arm.jacobian, n_basis=n_basis, random_state=seed
+    ).fit(train.X, train.U)
+    projection = learner.predict_projection(test.X)
+    assert record["n_constraints"] == learner.n_constraints_
+    assert_allclose(
+        record["nppe"], cclearn.metrics.nppe(test.N, projection, test.Pi, test.U), rtol=1e-9
+    )
+    assert_allclose(
+        record["npoe"],
+        cclearn.metrics.npoe(projection, test.U_ns, test.U_ts, test.U),
+        rtol=1e-9,
+    )
+
+
+# --------------------------------------------------------------------- figures
+def test_plot_errors_writes_a_png(tmp_path):
+    from test_plotting import assert_png
+
+    rng = np.random.default_rng(0)
+    errors = rng.uniform(1e-3, 1.0, size=(3, 2, 3))
+    errors[0, 0, 0] = 0.0  # cannot be drawn on a log axis: left out, not an error
+    errors[1, 1, 2] = np.nan
+    path = tmp_path / "errors.png"
+    plot_errors(errors, ["a", "b", "c"], ["m1", "m2"], ["E1", "E2", "E3"], path)
+    assert_png(path)
+
+
+def test_plot_errors_checks_shape(tmp_path):
+    with pytest.raises(ValueError, match=r"\(3, 2, 3\)"):
+        plot_errors(np.ones((3, 3, 3)), "abc", ["m1", "m2"], "xyz", tmp_path / "e.png")
+
+
+def test_demo_plot_null_space_writes_a_png(tmp_path):
+    from test_plotting import assert_png
+
+    time = np.linspace(0.0, 5.0, 50)
+    true = np.column_stack([np.sin(time), np.cos(time), np.exp(-time)])
+    learnt = {"estimate": true + 0.01}
+    path = tmp_path / "null_space.png"
+    demo.plot_null_space(time, true, learnt, path, title="test")
+    assert_png(path)
+
+
+def test_demo_plot_null_space_checks_shapes(tmp_path):
+    time = np.arange(5.0)
+    with pytest.raises(ValueError, match="learnt"):
+        demo.plot_null_space(time, np.ones((5, 2)), {"bad": np.ones((4, 2))}, tmp_path / "n")

@@ -1,11 +1,19 @@
-"""Figures are written headless (MPLBACKEND=Agg, see conftest.py) and atomically."""
+"""The shared figure helpers of :mod:`cclearn._plotting`: headless (MPLBACKEND=Agg, see
+conftest.py), atomic, and matplotlib imported only when a figure is drawn.
+
+The figures themselves are tested beside their experiments (test_experiments.py) and the
+recording figure in test_recordings.py; :func:`assert_png` is shared with them.
+"""
 
 from __future__ import annotations
+
+import subprocess
+import sys
 
 import numpy as np
 import pytest
 
-from cclearn import plotting
+from cclearn._plotting import new_figure, save_figure
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -17,40 +25,29 @@ def assert_png(path) -> None:
     assert not list(path.parent.glob(".*.tmp")), "temporary file left behind"
 
 
-def test_plot_errors_writes_a_png(tmp_path):
-    rng = np.random.default_rng(0)
-    errors = rng.uniform(1e-3, 1.0, size=(3, 2, 3))
-    errors[0, 0, 0] = 0.0  # cannot be drawn on a log axis: left out, not an error
-    errors[1, 1, 2] = np.nan
-    path = tmp_path / "errors.png"
-    plotting.plot_errors(errors, ["a", "b", "c"], ["m1", "m2"], ["E1", "E2", "E3"], path)
+def test_save_figure_writes_a_png(tmp_path):
+    figure = new_figure((3.0, 2.0))
+    figure.subplots().plot(np.arange(5.0), np.arange(5.0) ** 2)
+    path = tmp_path / "figure.png"
+    save_figure(figure, path)
     assert_png(path)
-
-
-def test_plot_null_space_writes_a_png(tmp_path):
-    time = np.linspace(0.0, 5.0, 50)
-    true = np.column_stack([np.sin(time), np.cos(time), np.exp(-time)])
-    learnt = {"estimate": true + 0.01}
-    path = tmp_path / "null_space.png"
-    plotting.plot_null_space(time, true, learnt, path, title="test")
-    assert_png(path)
-
-
-def test_plot_errors_checks_shape(tmp_path):
-    with pytest.raises(ValueError, match=r"\(3, 2, 3\)"):
-        plotting.plot_errors(np.ones((3, 3, 3)), "abc", ["m1", "m2"], "xyz", tmp_path / "e.png")
-
-
-def test_plot_null_space_checks_shapes(tmp_path):
-    time = np.arange(5.0)
-    with pytest.raises(ValueError, match="learnt"):
-        plotting.plot_null_space(time, np.ones((5, 2)), {"bad": np.ones((4, 2))}, tmp_path / "n")
 
 
 def test_failed_write_keeps_the_old_file(tmp_path):
     path = tmp_path / "figure.nosuchformat"
     path.write_bytes(b"old")
+    figure = new_figure((3.0, 2.0))
+    figure.subplots().plot([0.0, 1.0])
     with pytest.raises(ValueError):
-        plotting.plot_null_space(np.arange(3.0), np.ones((3, 1)), {}, path)
+        save_figure(figure, path)
     assert path.read_bytes() == b"old"
     assert not list(tmp_path.glob(".*.tmp"))
+
+
+def test_modules_that_draw_figures_import_matplotlib_only_when_drawing():
+    code = (
+        "import sys, cclearn.experiments, cclearn.recordings, cclearn._plotting; "
+        "print('matplotlib' in sys.modules)"
+    )
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert result.stdout.strip() == "False", result.stderr

@@ -7,9 +7,6 @@ parameter) ends with one line ``cclearn: error: <message>`` on stderr and exit s
 
 from __future__ import annotations
 
-import json
-import os
-import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -20,16 +17,10 @@ import numpy as np
 
 import cclearn
 
-from ._atomic import atomic_output
 from ._tabular import parse_columns, read_columns, write_columns
 
-__all__ = ["main", "run_demo", "format_table", "DEMO_CONSTRAINTS", "DEMO_METHODS"]
+__all__ = ["main"]
 
-#: Constraints of the three-link arm simulated by ``cclearn demo`` (paper §4.3).
-DEMO_CONSTRAINTS = ("xz", "xtheta", "ztheta")
-#: Method keys of the demo and their labels.
-DEMO_METHODS = {"alpha": "learn α", "lambda": "learn Λ"}
-_METRICS = ("nnce", "nppe", "npoe")
 # kinds that need nothing but data; "selection" also needs a Jacobian function
 _CLI_KINDS = tuple(kind for kind in cclearn.KINDS if kind != "selection")
 
@@ -116,184 +107,6 @@ def _check_folder(path: Path) -> None:
         raise CliError(f"cannot write {str(path)!r}: there is no folder {str(folder)!r}.")
 
 
-# --------------------------------------------------------------------------- demo
-def _finite_or_none(value: float) -> float | None:
-    return float(value) if np.isfinite(value) else None
-
-
-def run_demo(
-    out_dir: str | os.PathLike,
-    *,
-    seed: int = 0,
-    n_trajectories: int = 50,
-    n_basis: int = 100,
-    constraints: Sequence[str] = DEMO_CONSTRAINTS,
-    progress: bool = True,
-) -> dict[str, Any]:
-    """Learn the three-link arm's constraints both ways and write numbers and figures.
-
-    For each constraint, a :class:`~cclearn.ProjectionLearner` with
-    ``kind="state_dependent"`` is fitted ("learn α"). "Learn Λ" shares its step 1 (the
-    null-space component is learnt identically with the same seed), so only step 2 is
-    fitted again, as a ``kind="selection"`` :class:`~cclearn.ConstraintModel` on the same
-    (ũ_ts, ũ_ns) with the step-2 seed the α learner drew; the result equals
-    ``ProjectionLearner(kind="selection", jacobian=arm.jacobian, random_state=seed)``.
-
-    Parameters
-    ----------
-    out_dir : str or path-like
-        Folder for ``demo.json``, ``errors.png`` and ``null_space_<constraint>.png``;
-        created if missing.
-    seed : int, default=0
-        Seeds the training data and both learners. The test data are drawn from an
-        independent stream, ``numpy.random.SeedSequence(seed).spawn(1)[0]``.
-    n_trajectories : int, default=50
-        Trajectories of 50 steps each, for training and for testing.
-    n_basis : int, default=100
-        Radial basis functions of step 1 and of the state-dependent constraint.
-    constraints : sequence of str, default=("xz", "xtheta", "ztheta")
-    progress : bool, default=True
-        Show a progress bar over the constraints on stderr.
-
-    Returns
-    -------
-    dict
-        The content of ``demo.json``; ``results`` holds one record per constraint and
-        method.
-    """
-    from tqdm import tqdm
-
-    from . import plotting
-    from .experiments._common import projection_errors
-    from .experiments.arm import fit_arm
-    from .systems import ThreeLinkArm, make_arm
-
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    arm = ThreeLinkArm()
-    test_seed = np.random.SeedSequence(seed).spawn(1)[0]
-    results: list[dict[str, Any]] = []
-    started = time.perf_counter()
-    bar = tqdm(
-        constraints, desc="cclearn demo", unit="constraint", file=sys.stderr, disable=not progress
-    )
-    for constraint in bar:
-        bar.set_postfix_str(constraint)
-        train = make_arm(constraint, n_trajectories, random_state=seed, arm=arm)
-        test = make_arm(
-            constraint, n_trajectories, random_state=np.random.default_rng(test_seed), arm=arm
-        )
-
-        seconds: dict[str, float] = {}
-        alpha, selection = fit_arm(
-            train.X, train.U, n_basis=n_basis, random_state=seed, timings=seconds
-        )
-
-        U_ns_pred = alpha.predict_null_space(test.X)
-        nnce = cclearn.metrics.nnce(test.U_ns, U_ns_pred, test.U)
-        projections = {
-            "alpha": alpha.predict_projection(test.X),
-            "lambda": selection.predict_projection(test.X),
-        }
-        found = {"alpha": alpha.n_constraints_, "lambda": selection.n_constraints_}
-        for method, projection in projections.items():
-            results.append(
-                {
-                    "constraint": constraint,
-                    "method": method,
-                    "label": DEMO_METHODS[method],
-                    "n_constraints": int(found[method]),
-                    "true_n_constraints": int(test.A.shape[1]),
-                    "nnce": _finite_or_none(nnce),
-                    **{
-                        name: _finite_or_none(value)
-                        for name, value in projection_errors(projection, test).items()
-                    },
-                    "fit_seconds": seconds[method],
-                }
-            )
-
-        first = test.trajectory == 0
-        plotting.plot_null_space(
-            test.info["per_sample"]["time_index"][first] * test.info["dt"],
-            test.U_ns[first],
-            {
-                "ũ_ns (step 1)": U_ns_pred[first],
-                **{
-                    f"Ñu, {DEMO_METHODS[method]}": np.einsum(
-                        "nij,nj->ni", projection[first], test.U[first]
-                    )
-                    for method, projection in projections.items()
-                },
-            },
-            out_dir / f"null_space_{constraint}.png",
-            joint_names=[f"joint {j + 1} [rad/s]" for j in range(test.U.shape[1])],
-            title=f"Null-space component, constraint {constraint}, first test trajectory",
-        )
-    bar.close()
-
-    errors = np.array(
-        [
-            [
-                [np.nan if r[metric] is None else r[metric] for metric in _METRICS]
-                for r in results
-                if r["constraint"] == constraint
-            ]
-            for constraint in constraints
-        ]
-    )
-    plotting.plot_errors(
-        errors,
-        list(constraints),
-        list(DEMO_METHODS.values()),
-        [metric.upper() for metric in _METRICS],
-        out_dir / "errors.png",
-        title=f"Three-link arm, test data ({n_trajectories} trajectories)",
-    )
-    summary = {
-        "cclearn_version": cclearn.__version__,
-        "system": "three_link_arm",
-        "seed": seed,
-        "test_seed": f"numpy.random.SeedSequence({seed}).spawn(1)[0]",
-        "n_trajectories": n_trajectories,
-        "n_basis": n_basis,
-        "metrics_normalised_by": "total variance of the test actions U",
-        "fit_seconds_note": "learn Λ: step 2 only (step 1 is shared with learn α)",
-        "results": results,
-        "total_seconds": time.perf_counter() - started,
-    }
-    with atomic_output(out_dir / "demo.json", "w") as stream:
-        stream.write(json.dumps(summary, indent=2) + "\n")
-    return summary
-
-
-def format_table(results: Sequence[dict[str, Any]]) -> str:
-    """Plain-text table of demo results, columns aligned."""
-    header = ["constraint", "method", "S found", "NNCE", "NPPE", "NPOE", "fit s"]
-    rows = [header]
-    for r in results:
-        rows.append(
-            [
-                r["constraint"],
-                r["label"],
-                f"{r['n_constraints']} (true {r['true_n_constraints']})",
-                *("n/a" if r[m] is None else f"{r[m]:.3e}" for m in _METRICS),
-                f"{r['fit_seconds']:.2f}" + ("*" if r["method"] == "lambda" else ""),
-            ]
-        )
-    widths = [max(len(row[i]) for row in rows) for i in range(len(header))]
-    lines = [
-        "  ".join(
-            cell.ljust(width) if i < 3 else cell.rjust(width)
-            for i, (cell, width) in enumerate(zip(row, widths, strict=True))
-        ).rstrip()
-        for row in rows
-    ]
-    lines.insert(1, "-" * len(lines[0]))
-    lines.append("* step 2 only: learn Λ reuses the null-space component learnt for learn α")
-    return "\n".join(lines)
-
-
 # ------------------------------------------------------------------------ commands
 @click.group(cls=_Group, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(cclearn.__version__, "--version", prog_name="cclearn")
@@ -332,8 +145,10 @@ def demo(out_dir: Path, seed: int, n_trajectories: int) -> None:
         raise CliError(
             f"cannot create the output folder {str(out_dir)!r}: {exc.strerror}."
         ) from None
-    summary = run_demo(out_dir, seed=seed, n_trajectories=n_trajectories)
-    click.echo(format_table(summary["results"]))
+    from .experiments import demo as experiment
+
+    summary = experiment.run(out_dir, seed=seed, n_trajectories=n_trajectories)
+    click.echo(experiment.format_table(summary["results"]))
     click.echo(f"total {summary['total_seconds']:.1f} s; results and figures in {out_dir}")
 
 

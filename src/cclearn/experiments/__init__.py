@@ -17,7 +17,14 @@ name                      paper                                            modul
 ``trajectories``          Fig. 7, arm paths under learnt and true Ñ        :mod:`.trajectories`
 ``adapt``                 §2, learnt Ñ and π̃ under a new constraint/task  :mod:`.adapt`
 ``compare``               iterative (Algorithm 1) against closed-form Ã     :mod:`.compare`
+``demo``                  Table 2 in one short run (``cclearn demo``)      :mod:`.demo`
 ========================  ===============================================  ==================
+
+The demo is not a reproduction: its ``run(out_dir, *, seed, n_trajectories, …)`` has no
+trials and writes ``demo.json`` and its figures but no table, so it is run by ``cclearn
+demo`` and is not in :data:`EXPERIMENTS` (what ``cclearn reproduce`` runs). Each module
+draws its own figure (its ``plot_*`` function); the matplotlib helpers they share are in
+:mod:`cclearn._plotting`.
 
 These sit on top of the library (and need joblib, tqdm and matplotlib); ``import cclearn``
 does not import them.
@@ -28,13 +35,14 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
-from . import adapt, arm, compare, rank, sweep_noise, sweep_size, toy, trajectories
+from . import adapt, arm, compare, demo, rank, sweep_noise, sweep_size, toy, trajectories
 
 __all__ = [
     "EXPERIMENTS",
     "adapt",
     "arm",
     "compare",
+    "demo",
     "rank",
     "sweep_noise",
     "sweep_size",
@@ -42,7 +50,8 @@ __all__ = [
     "trajectories",
 ]
 
-#: Runner of each experiment by its command-line name, in the order ``all`` runs them.
+#: Runner of each experiment of ``cclearn reproduce`` by its name, in the order ``all``
+#: runs them.
 EXPERIMENTS: dict[str, Callable[..., dict[str, Any]]] = {
     toy.NAME: toy.run,
     arm.NAME: arm.run,

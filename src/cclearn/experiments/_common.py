@@ -16,9 +16,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .. import metrics
 from .._atomic import atomic_output
+from .._plotting import new_figure, save_figure
 
 __all__ = [
     "FAILURE_FACTOR",
@@ -27,6 +29,7 @@ __all__ = [
     "format_value",
     "markdown_table",
     "paper_entry",
+    "plot_errors",
     "projection_errors",
     "prepare_output",
     "run_trials",
@@ -186,3 +189,56 @@ def write_text(path: str | os.PathLike, text: str) -> None:
     """Write ``text`` atomically."""
     with atomic_output(path, "w") as stream:
         stream.write(text)
+
+
+# ------------------------------------------------------------------- figure
+def plot_errors(
+    errors: ArrayLike,
+    groups: Sequence[str],
+    methods: Sequence[str],
+    metrics: Sequence[str],
+    path: str | os.PathLike,
+    *,
+    title: str | None = None,
+) -> None:
+    """Bar chart of errors on a log scale: one panel per metric, bars grouped.
+
+    Parameters
+    ----------
+    errors : array-like of shape (n_groups, n_methods, n_metrics)
+        Positive errors; zero or non-finite values are left out (no bar).
+    groups : sequence of n_groups str
+        Labels along the x axis (e.g. constraints).
+    methods : sequence of n_methods str
+        One bar colour per method, named in the legend.
+    metrics : sequence of n_metrics str
+        Panel titles (e.g. ``"NNCE"``, ``"NPPE"``, ``"NPOE"``).
+    path : str or path-like
+        Output file.
+    title : str, optional
+    """
+    errors = np.array(errors, dtype=np.float64)
+    expected = (len(groups), len(methods), len(metrics))
+    if errors.shape != expected:
+        raise ValueError(
+            f"errors must have shape (n_groups, n_methods, n_metrics) = {expected}; "
+            f"got {errors.shape}."
+        )
+    errors[~(np.isfinite(errors) & (errors > 0))] = np.nan  # a log axis cannot show them
+    figure = new_figure((3.2 * len(metrics) + 0.8, 3.6))
+    axes = figure.subplots(1, len(metrics), squeeze=False)[0]
+    positions = np.arange(len(groups))
+    width = 0.8 / len(methods)
+    for m, (axis, metric) in enumerate(zip(axes, metrics, strict=True)):
+        for k, method in enumerate(methods):
+            offset = (k - (len(methods) - 1) / 2) * width
+            axis.bar(positions + offset, errors[:, k, m], width, label=method)
+        axis.set_yscale("log")
+        axis.set_xticks(positions, list(groups))
+        axis.set_title(metric)
+        axis.grid(axis="y", which="both", alpha=0.3)
+    axes[0].set_ylabel("normalised error")
+    axes[-1].legend(loc="best", fontsize="small")
+    if title:
+        figure.suptitle(title)
+    save_figure(figure, path)

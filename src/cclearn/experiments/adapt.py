@@ -40,12 +40,14 @@ from __future__ import annotations
 
 import os
 import time
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from .. import metrics
+from .._plotting import new_figure, save_figure
 from .._policy import PolicyLearner
 from .._projection import ProjectionLearner
 from .._simulate import constraint_projection, simulate
@@ -82,6 +84,7 @@ __all__ = [
     "SCENARIOS",
     "TOY_POLICIES",
     "arm_trial",
+    "plot_adaptation",
     "run",
     "toy_trial",
 ]
@@ -570,8 +573,6 @@ def format_markdown(summary: dict[str, Any]) -> str:
 
 
 def _plot(summary: dict[str, Any], path) -> None:
-    from .. import plotting
-
     fields: dict[str, dict[str, Any]] = {}
     paths: dict[str, dict[str, Any]] = {}
     first = summary["first_trial"]
@@ -600,6 +601,114 @@ def _plot(summary: dict[str, Any], path) -> None:
                 "true": [entry["true"]],
                 **{f"π̃ {label}": [entry[v]] for v, label in ARM_VARIANTS.items()},
             }
-    plotting.plot_adaptation(
+    plot_adaptation(
         fields, paths, path, title=f"Adaptation, first of {summary['trials']} trials"
     )
+
+
+# ------------------------------------------------------------------- figure
+def plot_adaptation(
+    fields: Mapping[str, Mapping[str, ArrayLike]],
+    paths: Mapping[str, Mapping[str, Sequence[ArrayLike]]],
+    path: str | os.PathLike,
+    *,
+    title: str | None = None,
+) -> None:
+    """Learnt against true policy fields (top row) and trajectories (bottom row).
+
+    Parameters
+    ----------
+    fields : mapping of str to mapping
+        Per panel title: ``"grid"``, ``"true"`` and ``"learnt"``, each array-like of shape
+        (n_points, 2) (positions, true π and learnt π̃, drawn as black and red arrows), and
+        optionally ``"normals"``, array-like of shape (n_normals, 2): constraint normals
+        drawn as lines through the origin.
+    paths : mapping of str to mapping of str to sequence of array-like
+        Per panel title, per label, trajectories of shape (n_points, 2); the first label
+        is drawn black and solid (the reference), the others dashed in colour.
+    path : str or path-like
+        Output file.
+    title : str, optional
+    """
+    if not fields and not paths:
+        raise ValueError("fields and paths are both empty; there is nothing to draw.")
+    n_columns = max(len(fields), len(paths), 1)
+    n_rows = int(bool(fields)) + int(bool(paths))
+    figure = new_figure((3.6 * n_columns + 0.4, 3.6 * n_rows))
+    axes = figure.subplots(n_rows, n_columns, squeeze=False)
+    row = 0
+    if fields:
+        for axis, (panel, field) in zip(axes[row], fields.items(), strict=False):
+            grid = np.asarray(field["grid"], dtype=np.float64)
+            for key in ("true", "learnt"):
+                if np.shape(field[key]) != grid.shape or grid.ndim != 2 or grid.shape[1] != 2:
+                    raise ValueError(
+                        f"fields[{panel!r}]: grid and {key} must have the same shape "
+                        f"(n_points, 2); got {grid.shape} and {np.shape(field[key])}."
+                    )
+            # one arrow scale for both fields, so that lengths compare: the longest is 0.2
+            # of the grid's extent
+            longest = max(
+                float(np.max(np.linalg.norm(np.asarray(field[key], dtype=np.float64), axis=1)))
+                for key in ("true", "learnt")
+            )
+            extent = float(np.ptp(grid)) if grid.size else 1.0
+            scale = (longest / (0.2 * extent)) if longest > 0 and extent > 0 else 1.0
+            for key, colour in (("true", "black"), ("learnt", "red")):
+                values = np.asarray(field[key], dtype=np.float64)
+                axis.quiver(
+                    grid[:, 0],
+                    grid[:, 1],
+                    values[:, 0],
+                    values[:, 1],
+                    color=colour,
+                    angles="xy",
+                    scale_units="xy",
+                    scale=scale,
+                    alpha=0.8,
+                    label="π" if key == "true" else "π̃",
+                )
+            reach = float(np.max(np.abs(grid))) if grid.size else 1.0
+            for k, normal in enumerate(np.asarray(field.get("normals", []), dtype=np.float64)):
+                axis.plot(
+                    [-reach * normal[0], reach * normal[0]],
+                    [-reach * normal[1], reach * normal[1]],
+                    color="tab:blue",
+                    linestyle=":",
+                    label="constraint normal" if k == 0 else None,
+                )
+            axis.set_title(panel, fontsize="medium")
+            axis.set_aspect("equal", adjustable="datalim")
+            axis.grid(alpha=0.3)
+        axes[row][0].legend(loc="best", fontsize="small")
+        for axis in axes[row][len(fields) :]:
+            axis.set_visible(False)
+        row += 1
+    if paths:
+        colours = ["red", "tab:green", "tab:orange", "tab:purple"]
+        for axis, (panel, curves) in zip(axes[row], paths.items(), strict=False):
+            for k, (label, trajectories) in enumerate(curves.items()):
+                for j, points in enumerate(trajectories):
+                    points = np.asarray(points, dtype=np.float64)
+                    if points.ndim != 2 or points.shape[1] != 2:
+                        raise ValueError(
+                            f"paths[{panel!r}][{label!r}] must hold arrays of shape "
+                            f"(n_points, 2); got {points.shape}."
+                        )
+                    style = (
+                        {"color": "black", "linestyle": "-", "linewidth": 2.0}
+                        if k == 0
+                        else {"color": colours[(k - 1) % len(colours)], "linestyle": "--"}
+                    )
+                    axis.plot(points[:, 0], points[:, 1], label=label if j == 0 else None, **style)
+                    if k == 0:
+                        axis.plot(*points[0], marker="o", color="black", linestyle="none")
+            axis.set_title(panel, fontsize="medium")
+            axis.set_aspect("equal", adjustable="datalim")
+            axis.grid(alpha=0.3)
+            axis.legend(loc="best", fontsize="small")
+        for axis in axes[row][len(paths) :]:
+            axis.set_visible(False)
+    if title:
+        figure.suptitle(title)
+    save_figure(figure, path)

@@ -29,6 +29,7 @@ from ._common import (
     format_value,
     markdown_table,
     paper_entry,
+    plot_errors,
     prepare_output,
     projection_errors,
     run_trials,
@@ -358,8 +359,6 @@ def format_markdown(summary: dict[str, Any], constraints: Sequence[str]) -> str:
 
 
 def _plot(summary: dict[str, Any], constraints: Sequence[str], out_dir, name: str) -> None:
-    from .. import plotting
-
     def mean(entry: dict[str, Any]) -> float:
         return np.nan if entry["mean"] is None else entry["mean"]
 
@@ -382,7 +381,7 @@ def _plot(summary: dict[str, Any], constraints: Sequence[str], out_dir, name: st
             for constraint in constraints
         ]
     )
-    plotting.plot_errors(
+    plot_errors(
         errors,
         list(constraints),
         [label for label, _, _ in sources],

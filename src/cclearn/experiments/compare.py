@@ -36,6 +36,7 @@ from threadpoolctl import threadpool_limits
 from .._closed_form import ClosedFormConstraint
 from .._constraints import ConstraintModel
 from .._null_space import NullSpaceComponent
+from .._plotting import new_figure, save_figure
 from ..systems import SELECTION_MATRICES, TOY_POLICIES, ThreeLinkArm, make_arm, make_toy
 from ._common import (
     format_value,
@@ -326,14 +327,10 @@ def format_markdown(content: dict[str, Any]) -> str:
 
 def _plot(content: dict[str, Any], path) -> None:
     """Log-scale bars of NPPE and step-2 fit time (mean, with s.d. whiskers clipped)."""
-    from matplotlib.figure import Figure
-
-    from .._atomic import atomic_output
-
     entries = list(_rows(content))
     groups = list(dict.fromkeys(f"{problem}\n{label}" for problem, label, *_ in entries))
     series = [(source, method) for source in SOURCES for method in METHODS]
-    figure = Figure(figsize=(max(8.0, 1.1 * len(groups)), 7.0), layout="constrained")
+    figure = new_figure((max(8.0, 1.1 * len(groups)), 7.0))
     axes = figure.subplots(2, 1, sharex=True)
     width = 0.8 / len(series)
     x = np.arange(len(groups))
@@ -361,5 +358,4 @@ def _plot(content: dict[str, Any], path) -> None:
     axes[0].legend(fontsize=8, ncol=4, loc="lower center", bbox_to_anchor=(0.5, 1.0))
     axes[1].set_xticks(x, groups, fontsize=8)
     figure.suptitle(f"Step 2: iterative vs closed form ({content['trials']} trials, mean)")
-    with atomic_output(path, "wb") as stream:
-        figure.savefig(stream, format="png", dpi=110)
+    save_figure(figure, path, dpi=110)

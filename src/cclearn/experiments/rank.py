@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import os
 import time
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -19,6 +20,7 @@ from numpy.typing import NDArray
 
 from .._constraints import ConstraintModel
 from .._objectives import OBJECTIVES
+from .._plotting import new_figure, save_figure
 from ._common import (
     markdown_table,
     prepare_output,
@@ -29,7 +31,7 @@ from ._common import (
     write_text,
 )
 
-__all__ = ["NAME", "TRUE_N_CONSTRAINTS", "rank_data", "rank_trial", "run"]
+__all__ = ["NAME", "TRUE_N_CONSTRAINTS", "plot_rank_traces", "rank_data", "rank_trial", "run"]
 
 NAME = "rank"
 TRUE_N_CONSTRAINTS = 2
@@ -126,9 +128,7 @@ def run(
     )
     write_json(out_dir / f"{NAME}.json", summary)
     write_text(out_dir / f"{NAME}.md", format_markdown(summary))
-    from .. import plotting
-
-    plotting.plot_rank_traces(
+    plot_rank_traces(
         {_LABELS[o]: summary[o]["traces"] for o in OBJECTIVES},
         out_dir / f"{NAME}.png",
         true_rank=TRUE_N_CONSTRAINTS,
@@ -166,3 +166,52 @@ def format_markdown(summary: dict[str, Any]) -> str:
         + f"\n{summary['n_samples']} points per trial, {summary['noise']:.0%} noise on ũ_ns, "
         f"tol = 0. Run time {summary['seconds']:.1f} s.\n"
     )
+
+
+# ------------------------------------------------------------------- figure
+def plot_rank_traces(
+    traces: Mapping[str, Sequence[Sequence[float]]],
+    path: str | os.PathLike,
+    *,
+    true_rank: int | None = None,
+    title: str | None = None,
+) -> None:
+    """Rank objectives against the number of constraint vectors S, one panel per objective.
+
+    Parameters
+    ----------
+    traces : mapping of str to sequence of sequences of float
+        Per objective label, one trace per trial: the objective for S = 0, 1, … (traces
+        may differ in length).
+    path : str or path-like
+        Output file.
+    true_rank : int, optional
+        Marked with a vertical dotted line.
+    title : str, optional
+    """
+    if not traces:
+        raise ValueError("traces must hold at least one objective; got none.")
+    figure = new_figure((3.4 * len(traces) + 0.6, 3.4))
+    axes = figure.subplots(1, len(traces), squeeze=False)[0]
+    for axis, (label, runs) in zip(axes, traces.items(), strict=True):
+        for k, run in enumerate(runs):
+            values = np.asarray(run, dtype=np.float64)
+            axis.plot(
+                np.arange(values.size),
+                values,
+                marker="o",
+                color="tab:blue",
+                alpha=max(0.1, 1.0 / np.sqrt(max(len(runs), 1))),
+                label="trials" if k == 0 else None,
+            )
+        if true_rank is not None:
+            axis.axvline(true_rank, color="black", linestyle=":", label=f"true S = {true_rank}")
+        axis.set_title(label)
+        axis.set_xlabel("S (constraint vectors)")
+        axis.grid(alpha=0.3)
+        axis.xaxis.get_major_locator().set_params(integer=True)
+    axes[0].set_ylabel("objective / total energy")
+    axes[0].legend(loc="best", fontsize="small")
+    if title:
+        figure.suptitle(title)
+    save_figure(figure, path)

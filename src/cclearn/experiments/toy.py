@@ -23,6 +23,7 @@ from ._common import (
     format_value,
     markdown_table,
     paper_entry,
+    plot_errors,
     prepare_output,
     projection_errors,
     run_trials,
@@ -215,8 +216,6 @@ def format_markdown(summary: dict[str, Any], policies: Sequence[str]) -> str:
 
 
 def _plot(summary: dict[str, Any], policies: Sequence[str], out_dir) -> None:
-    from .. import plotting
-
     def mean(entry):
         return np.nan if entry["mean"] is None else entry["mean"]
 
@@ -227,7 +226,7 @@ def _plot(summary: dict[str, Any], policies: Sequence[str], out_dir) -> None:
             for policy in policies
         ]
     )
-    plotting.plot_errors(
+    plot_errors(
         errors,
         list(policies),
         [f"cclearn {label}" for label in VARIANTS.values()] + ["paper Table 1"],

@@ -19,12 +19,14 @@ from __future__ import annotations
 
 import os
 import time
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from .._linalg import null_space_projection
+from .._plotting import new_figure, save_figure
 from ..systems import DEFAULT_GAIN, ThreeLinkArm, make_arm, rollout, selection_rows
 from ._common import (
     markdown_table,
@@ -38,7 +40,15 @@ from ._common import (
 )
 from .arm import METHODS, fit_arm
 
-__all__ = ["NAME", "NEW_POLICY_GAIN", "NEW_TARGET", "SCENARIOS", "run", "trajectory_trial"]
+__all__ = [
+    "NAME",
+    "NEW_POLICY_GAIN",
+    "NEW_TARGET",
+    "SCENARIOS",
+    "plot_paths",
+    "run",
+    "trajectory_trial",
+]
 
 NAME = "trajectories"
 CONSTRAINT = "xz"
@@ -217,9 +227,7 @@ def run(
         "is read as π′ = −∇(0.05‖q‖²) = −0.1 q. "
         f"Run time {summary['seconds']:.1f} s.\n",
     )
-    from .. import plotting
-
-    plotting.plot_paths(
+    plot_paths(
         {
             SCENARIOS[scenario]: {
                 "true N": first["paths"][scenario]["true"],
@@ -233,3 +241,66 @@ def run(
         title="Three-link arm, end-effector paths (first trial)",
     )
     return summary
+
+
+# ------------------------------------------------------------------- figure
+def plot_paths(
+    panels: Mapping[str, Mapping[str, ArrayLike]],
+    path: str | os.PathLike,
+    *,
+    targets: Mapping[str, ArrayLike] | None = None,
+    title: str | None = None,
+) -> None:
+    """End-effector paths in the (x, z) plane, one panel per scenario.
+
+    The first path of each panel is drawn black and solid (the reference, e.g. the true
+    projection), the second red and dashed, any further ones dotted.
+
+    Parameters
+    ----------
+    panels : mapping of str to mapping of str to array-like of shape (n_points, 2)
+        Per panel title, the paths by label.
+    path : str or path-like
+        Output file.
+    targets : mapping of str to array-like of shape (2,), optional
+        A target marked with a cross in the panel of that title.
+    title : str, optional
+    """
+    if not panels:
+        raise ValueError("panels must hold at least one panel; got none.")
+    styles = [
+        {"color": "black", "linestyle": "-", "linewidth": 2.0},
+        {"color": "red", "linestyle": "--", "linewidth": 1.5},
+    ]
+    figure = new_figure((4.0 * len(panels) + 0.4, 4.0))
+    axes = figure.subplots(1, len(panels), squeeze=False)[0]
+    for axis, (panel, curves) in zip(axes, panels.items(), strict=True):
+        for k, (label, points) in enumerate(curves.items()):
+            points = np.asarray(points, dtype=np.float64)
+            if points.ndim != 2 or points.shape[1] != 2:
+                raise ValueError(
+                    f"panels[{panel!r}][{label!r}] must have shape (n_points, 2); "
+                    f"got {points.shape}."
+                )
+            style = styles[k] if k < len(styles) else {"linestyle": ":", "linewidth": 1.3}
+            axis.plot(points[:, 0], points[:, 1], label=label, **style)
+            if k == 0:
+                axis.plot(*points[0], marker="o", color="black", linestyle="none")
+        if targets is not None and panel in targets:
+            axis.plot(
+                *np.asarray(targets[panel], dtype=np.float64),
+                marker="x",
+                color="blue",
+                markersize=9,
+                linestyle="none",
+                label="target",
+            )
+        axis.set_title(panel, fontsize="medium")
+        axis.set_xlabel("x [m]")
+        axis.set_aspect("equal", adjustable="datalim")
+        axis.grid(alpha=0.3)
+    axes[0].set_ylabel("z [m]")
+    axes[0].legend(loc="best", fontsize="small")
+    if title:
+        figure.suptitle(title)
+    save_figure(figure, path)
