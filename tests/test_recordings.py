@@ -361,16 +361,16 @@ def test_validate_surface_checks_its_input():
 
 
 def test_plot_surface_recording_writes_a_png(tmp_path):
-    from cclearn import plotting
+    from cclearn.recordings._figure import plot_surface_recording
 
     t, P = surface_recording(n=300)
     normal, centre, _ = recordings.plane_normal(P)
     path = tmp_path / "surface.png"
-    plotting.plot_surface_recording(P, normal, centre, [-NORMAL], path, title="t")
+    plot_surface_recording(P, normal, centre, [-NORMAL], path, title="t")
     assert path.read_bytes().startswith(b"\x89PNG") and path.stat().st_size > 1000
-    plotting.plot_surface_recording(P, normal, centre, np.zeros((0, 3)), path)
+    plot_surface_recording(P, normal, centre, np.zeros((0, 3)), path)
     with pytest.raises(ValueError, match="positions"):
-        plotting.plot_surface_recording(P[:, :2], normal, centre, [NORMAL], path)
+        plot_surface_recording(P[:, :2], normal, centre, [NORMAL], path)
 
 
 # ------------------------------------------------------------------- real data
@@ -383,3 +383,22 @@ def test_real_recording_gives_one_constraint_near_the_plane_normal():
     assert result.fit.n_constraints == 1
     assert result.angle < 10.0
     assert result.heldout_npoe < 0.2
+
+
+def test_the_package_exports_its_names_and_each_module_declares_its_own():
+    import importlib
+
+    assert sorted(recordings.__all__) == sorted(
+        ["CleaningReport", "Recording", "SurfaceFit", "SurfaceValidation", "VelocityEstimate",
+         "TIME_UNITS", "constraint_angle", "estimate_velocity", "fit_surface",
+         "load_recording", "plane_normal", "to_seconds", "validate_surface"]
+    )  # fmt: skip
+    modules = ["_reading", "_cleaning", "_velocity", "_loading", "_report", "_geometry",
+               "_surface", "_figure"]  # fmt: skip
+    exported = set()
+    for name in modules:
+        module = importlib.import_module(f"cclearn.recordings.{name}")
+        assert module.__all__, name
+        assert all(hasattr(module, item) for item in module.__all__), name
+        exported |= set(module.__all__)
+    assert set(recordings.__all__) <= exported

@@ -402,10 +402,10 @@ def _fit_recording(
     )
     found.model.save(model_path)
     if figure_path is not None:
-        from . import plotting
+        from .recordings._figure import plot_surface_recording
 
         rows = found.model.predict_constraint(recording.X[:1])[0]
-        plotting.plot_surface_recording(
+        plot_surface_recording(
             recording.positions,
             validation.normal,
             validation.centre,
