@@ -1,4 +1,5 @@
-"""``cclearn fit`` in recording mode (--positions ... --velocity-from-positions)."""
+"""``cclearn fit-recording``, and the old recording form of ``cclearn fit`` (--positions ...
+--velocity-from-positions), which still works with a deprecation note."""
 
 from __future__ import annotations
 
@@ -13,7 +14,15 @@ import cclearn
 from cclearn import recordings
 from cclearn._constraints import ConstraintModel
 
-BASE = ("--positions", "x,y,z", "--time", "rosbagTimestamp", "--velocity-from-positions")
+BASE = ("--positions", "x,y,z", "--time", "rosbagTimestamp")
+OLD_FORM = (*BASE, "--velocity-from-positions")
+STATES = ("--states", "x,y", "--actions", "z,w")
+NOTE = "note: `cclearn fit --positions` is deprecated; use `cclearn fit-recording`"
+
+
+def _fragments(fragment: str | tuple[str, ...]) -> tuple[str, ...]:
+    # click words "No such option" differently across versions; the name is checked apart
+    return (fragment,) if isinstance(fragment, str) else fragment
 
 
 @pytest.fixture(scope="module")
@@ -29,7 +38,7 @@ def recording(tmp_path_factory):
 def test_fit_learns_the_surface_and_reports(recording, tmp_path):
     model_path = tmp_path / "surface.npz"
     figure = tmp_path / "surface.png"
-    result = run("fit", recording, *BASE, "--out", model_path, "--figure", figure)
+    result = run("fit-recording", recording, *BASE, "--out", model_path, "--figure", figure)
     assert result.returncode == 0, result.stderr
     out = result.stdout
     assert "20  sign flip" in out
@@ -47,7 +56,9 @@ def test_fit_learns_the_surface_and_reports(recording, tmp_path):
 
 def test_fixed_number_of_constraints_and_two_files(recording, tmp_path):
     model_path = tmp_path / "m.npz"
-    result = run("fit", recording, recording, *BASE, "--out", model_path, "--n-constraints", 2)
+    result = run(
+        "fit-recording", recording, recording, *BASE, "--out", model_path, "--n-constraints", 2
+    )
     assert result.returncode == 0, result.stderr
     assert "constraints found: 2" in result.stdout and "S = 2 given" in result.stdout
     assert "in 2 trajectory(ies)" in result.stdout
@@ -56,28 +67,78 @@ def test_fixed_number_of_constraints_and_two_files(recording, tmp_path):
 @pytest.mark.parametrize(
     ("args", "fragment"),
     [
-        (("--positions", "x,y,z", "--time", "rosbagTimestamp"), "needs --velocity-from-positions"),
-        (("--velocity-from-positions", "--time", "rosbagTimestamp"), "needs --positions"),
-        (("--positions", "x,y,z", "--velocity-from-positions"), "needs --time"),
-        ((*BASE, "--states", "x,y,z"), "cannot be combined with --states"),
-        (("--states", "x,y", "--actions", "z,w", "--figure", "f.png"), "--figure belong"),
-        (("--states", "x,y", "--actions", "z,w", "--time", "t"), "--time belong"),
-        ((), "needs --states and --actions"),
+        (("--time", "rosbagTimestamp"), "Missing option '--positions'"),
+        (("--positions", "x,y,z"), "Missing option '--time'"),
+        ((*BASE, "--states", "x,y,z"), ("No such option", "--states")),
         ((*BASE, "--kind", "selection"), "Jacobian"),
         ((*BASE, "--positions", "x,x"), "more than once"),
+        ((*BASE, "--time-unit", "minutes"), "--time-unit"),
     ],
 )
-def test_bad_combinations_are_one_line_errors(recording, tmp_path, args, fragment):
-    result = run("fit", recording, *args, "--out", tmp_path / "m.npz")
-    assert_one_line_error(result, fragment)
+def test_bad_fit_recording_options_are_one_line_errors(recording, tmp_path, args, fragment):
+    result = run("fit-recording", recording, *args, "--out", tmp_path / "m.npz")
+    assert_one_line_error(result, *_fragments(fragment))
     assert not (tmp_path / "m.npz").exists()
 
 
-def test_states_mode_takes_one_file(recording, tmp_path):
+@pytest.mark.parametrize(
+    ("args", "fragment"),
+    [
+        ((*STATES, "--figure", "f.png"), ("No such option", "--figure")),
+        ((*STATES, "--time", "t"), ("No such option", "--time")),
+        (("--actions", "z,w"), "Missing option '--states'"),
+        (("--states", "x,y"), "Missing option '--actions'"),
+    ],
+)
+def test_fit_has_no_recording_options(recording, tmp_path, args, fragment):
+    result = run("fit", recording, *args, "--out", tmp_path / "m.npz")
+    assert_one_line_error(result, *_fragments(fragment))
+    assert not (tmp_path / "m.npz").exists()
+
+
+def test_fit_takes_one_file(recording, tmp_path):
     result = run(
         "fit", recording, recording, "--states", "x", "--actions", "y,z", "--out", tmp_path / "m"
     )
-    assert_one_line_error(result, "reads one DATA file; got 2")
+    assert_one_line_error(result, "unexpected extra argument")
+
+
+def _without_times(text: str) -> str:
+    return re.sub(r"[0-9.]+ s\b", "", text)
+
+
+def test_old_fit_form_runs_fit_recording_with_a_note(recording, tmp_path):
+    new = run("fit-recording", recording, *BASE, "--out", tmp_path / "new.npz")
+    old = run("fit", recording, *OLD_FORM, "--out", tmp_path / "old.npz")
+    assert new.returncode == 0 and old.returncode == 0, old.stderr
+    assert old.stderr.strip().splitlines() == [NOTE]
+    assert NOTE not in new.stderr
+    assert _without_times(old.stdout) == _without_times(new.stdout.replace("new.npz", "old.npz"))
+    assert "constraints found: 1" in old.stdout
+    projection = cclearn.load(tmp_path / "old.npz").predict_projection(np.zeros((1, 3)))
+    expected = cclearn.load(tmp_path / "new.npz").predict_projection(np.zeros((1, 3)))
+    np.testing.assert_array_equal(projection, expected)
+
+
+@pytest.mark.parametrize(
+    ("args", "fragment"),
+    [
+        (
+            ("--velocity-from-positions", "--time", "rosbagTimestamp"),
+            "Missing option '--positions'",
+        ),
+        (("--positions", "x,y,z", "--velocity-from-positions"), "Missing option '--time'"),
+        ((*OLD_FORM, "--states", "x,y,z"), ("No such option", "--states")),
+    ],
+)
+def test_old_fit_form_errors_are_one_line_after_the_note(recording, tmp_path, args, fragment):
+    result = run("fit", recording, *args, "--out", tmp_path / "m.npz")
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    note, error = result.stderr.strip().splitlines()
+    assert note == NOTE
+    assert error.startswith("cclearn: error: ")
+    assert all(part in error for part in _fragments(fragment))
+    assert not (tmp_path / "m.npz").exists()
 
 
 def test_malformed_recording_names_the_line(tmp_path):
@@ -87,21 +148,21 @@ def test_malformed_recording_names_the_line(tmp_path):
     lines = path.read_text().splitlines()
     lines[12] = "1,2"
     path.write_text("\n".join(lines) + "\n")
-    result = run("fit", path, *BASE, "--out", tmp_path / "m.npz")
+    result = run("fit-recording", path, *BASE, "--out", tmp_path / "m.npz")
     assert_one_line_error(result, "line 13", "2 field(s)")
 
 
 def test_unknown_position_column(recording, tmp_path):
     result = run(
-        "fit", recording, "--positions", "x,y,q", "--time", "rosbagTimestamp",
-        "--velocity-from-positions", "--out", tmp_path / "m.npz",
+        "fit-recording", recording, "--positions", "x,y,q", "--time", "rosbagTimestamp",
+        "--out", tmp_path / "m.npz",
     )  # fmt: skip
     assert_one_line_error(result, "'q'", "x.1 or by position as #k")
 
 
 @pytest.mark.skipif(not REAL.is_file(), reason=f"the real recording is absent: {REAL}")
 def test_real_recording(tmp_path):
-    result = run("fit", REAL, *BASE, "--out", tmp_path / "real.npz")
+    result = run("fit-recording", REAL, *BASE, "--out", tmp_path / "real.npz")
     assert result.returncode == 0, result.stderr
     assert "constraints found: 1" in result.stdout
     angle = float(re.search(r"plane normal: ([0-9.]+) deg", result.stdout).group(1))

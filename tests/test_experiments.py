@@ -12,7 +12,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 import cclearn
-from cclearn import cli
+from cclearn.cli._reproduce import reproduce_names
 from cclearn.experiments import (
     EXPERIMENTS,
     arm,
@@ -188,7 +188,7 @@ def test_trajectories_layout(tmp_path):
 
 
 def test_cli_names_match_the_experiments():
-    assert cli._reproduce_names() == [*EXPERIMENTS, "all"]
+    assert reproduce_names() == [*EXPERIMENTS, "all"]
 
 
 def _run(*args: str) -> subprocess.CompletedProcess:

@@ -1,0 +1,5 @@
+"""``python -m cclearn.cli``: the ``cclearn`` command."""
+
+from . import main
+
+main()

@@ -1,0 +1,113 @@
+"""``cclearn fit``: a :class:`~cclearn.ProjectionLearner` fitted to states and actions.
+
+The old recording form, ``cclearn fit DATA... --positions COLS --velocity-from-positions
+…``, still works: :class:`FitCommand` hands it on to ``cclearn fit-recording`` (without
+``--velocity-from-positions``, which that command does not need) after a one-line
+deprecation note on stderr.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+import click
+
+from .. import ProjectionLearner
+from .._tabular import read_columns
+from ._fit_recording import fit_recording
+from ._shared import OneLineUsage, check_folder, columns, model_options
+
+__all__ = ["DEPRECATION_NOTE", "FitCommand", "fit"]
+
+#: Printed on stderr when ``cclearn fit`` is given the old recording form.
+DEPRECATION_NOTE = "note: `cclearn fit --positions` is deprecated; use `cclearn fit-recording`"
+_RECORDING_FLAG = "--velocity-from-positions"
+
+
+def _is_recording_form(args: Sequence[str]) -> bool:
+    for arg in args:
+        if arg == "--":  # what follows is DATA, not options
+            return False
+        if arg in ("--positions", _RECORDING_FLAG) or arg.startswith("--positions="):
+            return True
+    return False
+
+
+class FitCommand(OneLineUsage):
+    """``cclearn fit``, which passes the old recording form on to ``fit-recording``."""
+
+    def make_context(self, info_name, args, parent=None, **extra) -> click.Context:
+        if _is_recording_form(args):
+            click.echo(DEPRECATION_NOTE, err=True)
+            kept = [arg for arg in args if arg != _RECORDING_FLAG]
+            return fit_recording.make_context("fit-recording", kept, parent=parent, **extra)
+        return super().make_context(info_name, args, parent=parent, **extra)
+
+
+@click.command(cls=FitCommand)
+@click.argument("data", type=click.Path(path_type=Path))
+@click.option(
+    "--states",
+    required=True,
+    metavar="COLS",
+    callback=columns("--states"),
+    help="Comma-separated state columns (CSV) or arrays (NPZ).",
+)
+@click.option(
+    "--actions",
+    required=True,
+    metavar="COLS",
+    callback=columns("--actions"),
+    help="Comma-separated action columns (CSV) or arrays (NPZ).",
+)
+@model_options(default_kind="state_dependent")
+def fit(
+    data: Path,
+    states: list[str],
+    actions: list[str],
+    model_path: Path,
+    kind: str,
+    n_basis: int,
+    n_constraints: int | None,
+    method: str,
+    seed: int,
+) -> None:
+    """Fit a model to states and actions in DATA and save it.
+
+    DATA is CSV with a header row (columns by name) or NPZ (arrays by name). Printed are
+    the number of constraints found and the rank trace that chose it. For a recording of
+    positions (no actions), see 'cclearn fit-recording'.
+    """
+    check_folder(model_path)
+    X, U = read_columns(data, states, actions, min_rows=2)
+    model = ProjectionLearner(
+        kind=kind,
+        n_basis=n_basis,
+        n_constraints=n_constraints,
+        method=method,
+        random_state=seed,
+    )
+    tic = time.perf_counter()
+    model.fit(X, U)
+    seconds = time.perf_counter() - tic
+    model.save(model_path)
+    constraint = model.constraint_
+    click.echo(
+        f"fitted on {X.shape[0]} samples ({X.shape[1]} state, {U.shape[1]} action columns) "
+        f"in {seconds:.2f} s"
+    )
+    click.echo(f"constraints found: {model.n_constraints_}")
+    if method == "iterative":
+        rule = constraint.rank_rule_
+    else:
+        rule = "S is the smallest minimiser of 'combined'"
+    click.echo(f"rank trace (objectives for S = 0, 1, ...; {rule}):")
+    names = ("ns", "ts", "combined")
+    click.echo("  S  " + "".join(f"{name:>14}" for name in names))
+    for s in range(len(constraint.rank_trace_["ns"])):
+        values = "".join(f"{constraint.rank_trace_[name][s]:>14.6g}" for name in names)
+        mark = "  <- chosen" if s == model.n_constraints_ else ""
+        click.echo(f"  {s:<3}{values}{mark}")
+    click.echo(f"model saved to {model_path}")

@@ -1,0 +1,146 @@
+"""``cclearn fit-recording``: the constraint of position recordings made with b = 0.
+
+The recordings are loaded, cleaned and differentiated by
+:func:`cclearn.recordings.load_recording`; the constraint is learnt from the velocities and
+checked by :func:`cclearn.recordings.validate_surface`.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import click
+import numpy as np
+
+from .. import recordings
+from ._shared import OneLineUsage, check_folder, columns, model_options
+
+__all__ = ["fit_recording"]
+
+
+@click.command("fit-recording", cls=OneLineUsage)
+@click.argument("data", nargs=-1, required=True, type=click.Path(path_type=Path))
+@click.option(
+    "--positions",
+    required=True,
+    metavar="COLS",
+    callback=columns("--positions"),
+    help="Comma-separated position columns (CSV). A repeated header name means its first "
+    "occurrence; NAME.k is the occurrence after the first k, #k the k-th column.",
+)
+@click.option(
+    "--time",
+    "time_column",
+    required=True,
+    metavar="COL",
+    help="The time column (ns or s, detected; see --time-unit).",
+)
+@click.option(
+    "--time-unit",
+    type=click.Choice(["auto", *recordings.TIME_UNITS]),
+    default="auto",
+    show_default=True,
+    help="Unit of the time column; auto tells ns from s.",
+)
+@click.option(
+    "--trajectory",
+    "trajectory_column",
+    metavar="COL",
+    help="Column of trajectory ids.",
+)
+@click.option(
+    "--figure",
+    "figure_path",
+    type=click.Path(path_type=Path),
+    metavar="PATH",
+    help="Write a 3-D figure of positions, plane and constraint.",
+)
+@model_options(default_kind="state_independent")
+def fit_recording(
+    data: tuple[Path, ...],
+    positions: list[str],
+    time_column: str,
+    time_unit: str,
+    trajectory_column: str | None,
+    figure_path: Path | None,
+    model_path: Path,
+    kind: str,
+    n_basis: int,
+    n_constraints: int | None,
+    method: str,
+    seed: int,
+) -> None:
+    """Learn the constraint of position recordings in DATA and save it.
+
+    DATA is one or more CSV recordings of positions under a constant constraint with no
+    task part (e.g. a fingertip sliding on a surface). They are cleaned (glitches repaired
+    or dropped, stationary parts dropped), differentiated (Savitzky-Golay) and a constraint
+    model is fitted to the velocities; printed are the cleaning report, S and the rule that
+    chose it, the angle to a plane fitted to the positions and a held-out NPOE (fit on the
+    first 70 %, test on the rest).
+    """
+    check_folder(model_path)
+    if figure_path is not None:
+        check_folder(figure_path)
+    started = time.perf_counter()
+    recording = recordings.load_recording(
+        list(data),
+        positions,
+        time_column,
+        time_unit=time_unit,
+        trajectory=trajectory_column,
+    )
+    report = recording.report
+    click.echo("cleaning:")
+    for line in report.lines():
+        click.echo(f"  {line}")
+    validation = recordings.validate_surface(
+        recording,
+        kind=kind,
+        n_constraints=n_constraints,
+        n_basis=n_basis,
+        method=method,
+        random_state=seed,
+    )
+    found = validation.fit
+    click.echo(f"constraints found: {found.n_constraints}")
+    click.echo(f"  rule: {found.rule}")
+    if np.isfinite(found.noise_energy) and found.noise_energy > 0:
+        units = ", ".join(f"{e:.3g}" for e in found.direction_energies / found.noise_energy)
+        click.echo(f"  energy of U along its principal directions, in units of N sigma^2: {units}")
+    normal = ", ".join(f"{c:+.4f}" for c in validation.normal)
+    click.echo(
+        f"plane fitted to {recording.positions.shape[0]} cleaned positions: normal "
+        f"({normal}), rms distance {validation.plane_rms:.4g}"
+    )
+    angle = (
+        "n/a (no constraint learnt)"
+        if np.isnan(validation.angle)
+        else (f"{validation.angle:.2f} deg")
+    )
+    click.echo(f"angle between learnt constraint and plane normal: {angle}")
+    held = validation.heldout_fit
+    click.echo(
+        f"held-out NPOE (fit on the first {validation.n_train} samples, tested on the last "
+        f"{validation.n_test}; S = {held.n_constraints}): {validation.heldout_npoe:.4g} "
+        f"(best constant S = {held.n_constraints} constraint of the test part itself: "
+        f"{validation.heldout_floor:.4g})"
+    )
+    found.model.save(model_path)
+    if figure_path is not None:
+        # imported here: matplotlib only when a figure is asked for
+        from ..recordings._figure import plot_surface_recording
+
+        rows = found.model.predict_constraint(recording.X[:1])[0]
+        plot_surface_recording(
+            recording.positions,
+            validation.normal,
+            validation.centre,
+            rows,
+            figure_path,
+            title=f"{', '.join(p.name for p in data)}: S = {found.n_constraints}, angle {angle}",
+        )
+        click.echo(f"figure written to {figure_path}")
+    click.echo(f"model ({type(found.model).__name__}) saved to {model_path}")
+    click.echo(f"total {time.perf_counter() - started:.2f} s")

@@ -1,0 +1,78 @@
+"""``cclearn reproduce``: the runners of :mod:`cclearn.experiments`, their tables printed."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import click
+
+from ._shared import OneLineUsage, make_output_folder
+
+__all__ = ["reproduce", "reproduce_names"]
+
+
+def reproduce_names() -> list[str]:
+    """The names ``cclearn reproduce`` accepts: those of
+    :data:`cclearn.experiments.EXPERIMENTS`, in order, then ``all``."""
+    # the names are fixed; listing them here keeps ``cclearn --help`` from importing
+    # joblib and matplotlib through the experiments subpackage
+    return [
+        "toy",
+        "arm",
+        "arm-dt0.1",
+        "rank",
+        "sweep-size",
+        "sweep-noise",
+        "trajectories",
+        "adapt",
+        "compare",
+        "all",
+    ]
+
+
+@click.command(cls=OneLineUsage)
+@click.argument("experiment", type=click.Choice(reproduce_names()), metavar="EXPERIMENT")
+@click.option(
+    "--trials",
+    type=click.IntRange(min=1),
+    default=50,
+    show_default=True,
+    help="Trials per setting; trial k is seeded by SeedSequence(SEED).spawn(TRIALS)[k].",
+)
+@click.option("--seed", type=int, default=0, show_default=True, help="Random seed.")
+@click.option(
+    "--jobs",
+    type=click.IntRange(min=1),
+    default=2,
+    show_default=True,
+    help="Worker processes for the trials.",
+)
+@click.option(
+    "--out",
+    "out_dir",
+    type=click.Path(file_okay=False, path_type=Path),
+    default=Path("cclearn-results"),
+    show_default=True,
+    metavar="DIR",
+    help="Folder for <name>.json, <name>.md and <name>.png.",
+)
+def reproduce(experiment: str, trials: int, seed: int, jobs: int, out_dir: Path) -> None:
+    """Reproduce a table or figure of the paper (§4), or all of them.
+
+    toy: Table 1; arm: Table 2 (arm-dt0.1: the same with the arm simulated at dt 0.1 s
+    instead of 0.05 s); rank: Fig. 4; sweep-size and sweep-noise: Fig. 6;
+    trajectories: Fig. 7; adapt: a learnt constraint and policy carried to a new
+    constraint and a new task (§2); compare: the iterative against the closed-form
+    constraint estimator. Writes DIR/<name>.json, DIR/<name>.md (the paper's values
+    beside ours) and DIR/<name>.png.
+    """
+    from ..experiments import EXPERIMENTS
+
+    make_output_folder(out_dir)
+    names = list(EXPERIMENTS) if experiment == "all" else [experiment]
+    started = time.perf_counter()
+    for name in names:
+        EXPERIMENTS[name](out_dir, trials=trials, seed=seed, jobs=jobs)
+        click.echo((out_dir / f"{name}.md").read_text(encoding="utf-8"))
+    click.echo(f"total {time.perf_counter() - started:.1f} s; results and figures in {out_dir}")
