@@ -421,6 +421,7 @@ class ClosedFormConstraint(ConstraintPredictions, ActionEstimator):
     # -------------------------------------------------------------- persistence
     def _persist_state(self, prefix: str, arrays: dict) -> dict:
         """Arrays into ``arrays`` (keys under ``prefix``); the JSON-able rest returned."""
+        from ._basis_state import basis_state  # here, so that saving stays in one block
         arrays[prefix + "components"] = self.components_
         arrays[prefix + "component_weights"] = self.component_weights_
         arrays[prefix + "spectrum"] = self.spectrum_
@@ -428,17 +429,8 @@ class ClosedFormConstraint(ConstraintPredictions, ActionEstimator):
             arrays[prefix + "rank_trace/" + name] = values
         if self.kind == "selection":
             arrays[prefix + "selection"] = self.selection_
-        basis = None
-        if self.basis_ is not None:
-            arrays[prefix + "basis/centres"] = self.basis_.centres
-            basis = {
-                "n_basis": self.basis_.n_basis,
-                "width": self.basis_.width,
-                "width_scale": self.basis_.width_scale,
-                "linear_features": self.basis_.linear_features,
-            }
         return {
-            "basis": basis,
+            "basis": basis_state(self.basis_, prefix + "basis/", arrays),
             "scalars": {
                 "n_constraints_": int(self.n_constraints_),
                 "rank_scale_": float(self.rank_scale_),
@@ -451,6 +443,7 @@ class ClosedFormConstraint(ConstraintPredictions, ActionEstimator):
 
     def _restore_state(self, meta: dict, prefix: str, arrays: dict, jacobian) -> None:
         """Set the arrays saved by :meth:`_persist_state` back (scalars are already set)."""
+        from ._basis_state import basis_from_state
         self.components_ = arrays[prefix + "components"]
         self.component_weights_ = arrays[prefix + "component_weights"]
         self.n_iter_, self.stop_reason_ = 0, "closed_form"
@@ -460,15 +453,7 @@ class ClosedFormConstraint(ConstraintPredictions, ActionEstimator):
         }
         if self.kind == "selection":
             self.selection_ = arrays[prefix + "selection"]
-        self.basis_ = None
-        if meta.get("basis") is not None:
-            info = meta["basis"]
-            self.basis_ = RadialBasis(
-                info["n_basis"],
-                width_scale=info["width_scale"],
-                linear_features=info["linear_features"],
-            )
-            self.basis_.set_params(arrays[prefix + "basis/centres"], info["width"])
+        self.basis_ = basis_from_state(meta.get("basis"), prefix + "basis/", arrays)
 
 
 def _orthonormal_rows(rows: NDArray[np.float64]) -> NDArray[np.float64]:

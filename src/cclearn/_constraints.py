@@ -505,3 +505,40 @@ class ConstraintModel(ConstraintPredictions, ActionEstimator):
             alpha = _charted_direction(theta, self.frames_[s], previous, False).alpha
             previous = np.concatenate([previous, alpha[:, None, :]], axis=1)
         return previous
+
+    # -------------------------------------------------------------- persistence
+    def _persist_state(self, prefix: str, arrays: dict) -> dict:
+        """Arrays into ``arrays`` (keys under ``prefix``); the JSON-able rest returned."""
+        from ._basis_state import basis_state  # here, so that saving stays in one block
+        arrays[prefix + "weights"] = self.weights_
+        arrays[prefix + "frames"] = self.frames_
+        if self.kind == "selection":
+            arrays[prefix + "selection"] = self.selection_
+        for name, values in self.rank_trace_.items():
+            arrays[prefix + "rank_trace/" + name] = values
+        return {
+            "basis": basis_state(self.basis_, prefix + "basis/", arrays),
+            "scalars": {
+                "n_constraints_": self.n_constraints_,
+                "rank_scale_": self.rank_scale_,
+                "rank_rule_": self.rank_rule_,
+                "identifiability_": self.identifiability_,
+                "n_iter_": self.n_iter_,
+                "stop_reason_": self.stop_reason_,
+                "n_features_in_": self.n_features_in_,
+                "n_action_": self.n_action_,
+                "n_task_": self.n_task_,
+            },
+        }
+
+    def _restore_state(self, meta: dict, prefix: str, arrays: dict, jacobian) -> None:
+        """Set the arrays saved by :meth:`_persist_state` back (scalars are already set)."""
+        from ._basis_state import basis_from_state
+        self.weights_ = arrays[prefix + "weights"]
+        self.frames_ = arrays[prefix + "frames"]
+        if self.kind == "selection":
+            self.selection_ = arrays[prefix + "selection"]
+        self.rank_trace_ = {
+            name: arrays[prefix + "rank_trace/" + name] for name in ("ns", "ts", "combined")
+        }
+        self.basis_ = basis_from_state(meta["basis"], prefix + "basis/", arrays)

@@ -648,3 +648,39 @@ class NullSpaceComponent(ActionEstimator):
         U_ns = self.predict(X)
         check_same_rows(X=U_ns, U=U)
         return U - U_ns, U_ns
+
+    # -------------------------------------------------------------- persistence
+    def _persist_state(self, prefix: str, arrays: dict) -> dict:
+        """Arrays into ``arrays`` (keys under ``prefix``); the JSON-able rest returned."""
+        from ._basis_state import basis_state  # here, so that saving stays in one block
+        arrays[prefix + "weights"] = self.weights_
+        basis = basis_state(self.basis_, prefix + "basis/", arrays)
+        arrays[prefix + "ranks"] = self.ranks_
+        arrays[prefix + "fold_costs"] = self.fold_costs_
+        arrays[prefix + "folds_kept"] = self.folds_kept_
+        arrays[prefix + "selection_costs"] = self.selection_costs_
+        return {
+            "basis": basis,
+            "candidates": [list(candidate) for candidate in self.candidates_],
+            "scalars": {
+                "n_basis_": self.n_basis_,
+                "width_scale_": self.width_scale_,
+                "cost_": self.cost_,
+                "validation_cost_": self.validation_cost_,
+                "n_iter_": self.n_iter_,
+                "stop_reason_": self.stop_reason_,
+                "n_features_in_": self.n_features_in_,
+                "n_action_": self.n_action_,
+            },
+        }
+
+    def _restore_state(self, meta: dict, prefix: str, arrays: dict, jacobian) -> None:
+        """Set the arrays saved by :meth:`_persist_state` back (scalars are already set)."""
+        from ._basis_state import basis_from_state
+        self.weights_ = arrays[prefix + "weights"]
+        self.ranks_ = arrays[prefix + "ranks"]
+        self.fold_costs_ = arrays[prefix + "fold_costs"]
+        self.folds_kept_ = arrays[prefix + "folds_kept"].astype(bool)  # saved as float
+        self.selection_costs_ = arrays[prefix + "selection_costs"]
+        self.candidates_ = [tuple(candidate) for candidate in meta["candidates"]]
+        self.basis_ = basis_from_state(meta["basis"], prefix + "basis/", arrays)

@@ -1,10 +1,18 @@
-"""Saving and loading fitted models without pickle.
+"""Saving and loading fitted models without pickle, through one registry of estimators.
 
 A model file is one ``.npz`` archive (read with ``allow_pickle=False``) holding the
 learned arrays and, under the key ``"__metadata__"``, a UTF-8 JSON document with the
 format name and version, the estimator class and parameters, its scalar attributes and a
 SHA-256 digest of every array. Loading therefore never executes code, and a truncated,
 edited or foreign file is refused with a :class:`ValueError`.
+
+This module knows no estimator. Every class deriving from :class:`PersistenceMixin` that
+defines the two hooks below is entered, under its class name (the name written into model
+files), in a registry when the class is created; importing :mod:`cclearn` imports every
+estimator and so fills it. Saving writes the class name, the constructor parameters
+(``get_params(deep=False)``; an unfitted sub-estimator as its own class and parameters)
+and what ``_persist_state`` returns; loading looks the name up in the registry, constructs
+the estimator from the parameters and hands the rest to ``_restore_state``.
 
 A ``kind="selection"`` model cannot store its Jacobian function: pass it again, as
 ``cclearn.load(path, jacobian=arm.jacobian)``.
@@ -13,7 +21,6 @@ A ``kind="selection"`` model cannot store its Jacobian function: pass it again, 
 from __future__ import annotations
 
 import hashlib
-import importlib
 import io
 import json
 import os
@@ -27,207 +34,158 @@ from numpy.typing import NDArray
 
 from ._atomic import atomic_output
 
-__all__ = ["save", "load", "FORMAT_NAME", "FORMAT_VERSION", "PersistenceMixin"]
+__all__ = [
+    "FORMAT_NAME",
+    "FORMAT_VERSION",
+    "PersistenceMixin",
+    "load",
+    "persist_state",
+    "registered_classes",
+    "restore_state",
+    "save",
+]
 
 FORMAT_NAME = "cclearn-model"
 FORMAT_VERSION = 1
 _META_KEY = "__metadata__"
 
-#: Estimators that save themselves through the hooks of :class:`PersistenceMixin`, by
-#: class name → the module defining them (imported only when a file names the class).
-_HOOKED_CLASSES: dict[str, str] = {
-    "ClosedFormConstraint": "cclearn._closed_form",
-    "PolicyLearner": "cclearn._policy",
-}
+#: Class name written into model files → the estimator class (see PersistenceMixin).
+_REGISTRY: dict[str, type] = {}
 
 
 class PersistenceMixin:
-    """Adds :meth:`save` to an estimator.
+    """Adds :meth:`save` to an estimator and enters its class in the registry.
 
-    Estimators other than the three core ones describe their own fitted state with two
-    hooks, found by :func:`save` and :func:`load`:
+    A subclass describes its fitted state with two methods; a class defining (or
+    inheriting) both is registered under its ``__name__`` when it is created.
 
     ``_persist_state(self, prefix, arrays) -> dict``
         Put each fitted array into ``arrays`` under a key starting with ``prefix`` and
-        return the JSON-able rest (at least ``{"scalars": {...}}``, set back with
-        ``setattr``). A fitted sub-estimator is saved with :func:`persist_state`.
+        return the JSON-able rest, with at least ``{"scalars": {...}}`` (attributes set
+        back with ``setattr`` before ``_restore_state`` runs). A fitted sub-estimator is
+        saved with :func:`persist_state` under a longer prefix.
     ``_restore_state(self, meta, prefix, arrays, jacobian) -> None``
-        Set the arrays back on a freshly constructed estimator (the scalars are already
-        set); sub-estimators come back with :func:`restore_state`.
+        Set the arrays back on the estimator constructed from the saved parameters (the
+        scalars are already set); a sub-estimator comes back with :func:`restore_state`.
 
-    A class using the hooks is listed in ``_HOOKED_CLASSES`` by module, so that loading
-    imports nothing a file names.
+    Raises
+    ------
+    TypeError
+        At class creation, if another class of the same name is already registered
+        (model files name the class, so the names must be unique).
     """
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        if callable(getattr(cls, "_persist_state", None)) and callable(
+            getattr(cls, "_restore_state", None)
+        ):
+            _register(cls)
 
     def save(self, path: str | os.PathLike) -> None:
         """Write the fitted model to ``path`` atomically (see :func:`cclearn.save`)."""
         save(self, path)
 
 
-# --------------------------------------------------------------------- state
-def _basis_state(basis, prefix: str, arrays: dict) -> dict | None:
-    if basis is None:
-        return None
-    arrays[prefix + "centres"] = basis.centres
-    return {
-        "n_basis": basis.n_basis,
-        "width": basis.width,
-        "width_scale": basis.width_scale,
-        "linear_features": basis.linear_features,
-    }
-
-
-def _basis_from_state(meta: dict | None, prefix: str, arrays: dict):
-    from ._basis import RadialBasis
-
-    if meta is None:
-        return None
-    basis = RadialBasis(
-        meta["n_basis"], width_scale=meta["width_scale"], linear_features=meta["linear_features"]
+def _register(cls: type) -> None:
+    name = cls.__name__
+    known = _REGISTRY.get(name)
+    same = known is not None and (known.__module__, known.__qualname__) == (
+        cls.__module__,
+        cls.__qualname__,
     )
-    basis.set_params(arrays[prefix + "centres"], meta["width"])
-    return basis
+    if known is not None and not same:
+        raise TypeError(
+            f"cannot register {cls.__module__}.{cls.__qualname__} for saving: the name "
+            f"{name!r} is taken by {known.__module__}.{known.__qualname__}."
+        )
+    _REGISTRY[name] = cls  # a re-created class (module reloaded) replaces its old self
+
+
+def registered_classes() -> dict[str, type]:
+    """The estimator classes model files can name, by the name written into them."""
+    return dict(_REGISTRY)
+
+
+# --------------------------------------------------------------------- state
+def _encode(key: str, value: Any) -> Any:
+    """One constructor parameter as JSON (a sub-estimator as its class and parameters)."""
+    if key == "jacobian":
+        return None  # a function is not stored; load(jacobian=...) gives it back
+    if isinstance(value, PersistenceMixin):
+        return {"class": _registered_name(value), "params": _params(value)}
+    if key == "random_state" and not (value is None or isinstance(value, (int, np.integer))):
+        return None  # a generator's state is not kept; results are saved instead
+    if isinstance(value, np.integer):
+        return int(value)
+    if isinstance(value, (tuple, list, np.ndarray)):  # candidate values
+        return [v.item() if isinstance(v, np.generic) else v for v in value]
+    return value
 
 
 def _params(estimator) -> dict:
-    params = estimator.get_params(deep=False)
-    out = {}
-    for key, value in params.items():
-        if key == "jacobian":
-            out[key] = None
-        elif key == "random_state" and not (value is None or isinstance(value, (int, np.integer))):
-            out[key] = None  # a generator's state is not kept; results are saved instead
-        elif isinstance(value, np.integer):
-            out[key] = int(value)
-        elif isinstance(value, (tuple, list, np.ndarray)):  # candidate values
-            out[key] = [v.item() if isinstance(v, np.generic) else v for v in value]
-        else:
-            out[key] = value
-    return out
+    return {key: _encode(key, value) for key, value in estimator.get_params(deep=False).items()}
+
+
+def _registered_name(estimator) -> str:
+    name = type(estimator).__name__
+    if _REGISTRY.get(name) is not type(estimator):
+        raise TypeError(
+            f"cannot save a {type(estimator).__module__}.{type(estimator).__qualname__}: it "
+            "does not define the persistence hooks of cclearn._persistence.PersistenceMixin."
+        )
+    return name
+
+
+def _registered_class(name) -> type:
+    cls = _REGISTRY.get(name) if isinstance(name, str) else None
+    if cls is None:
+        raise ValueError(
+            f"model file names an unknown estimator class {name!r}; this cclearn knows "
+            f"{sorted(_REGISTRY)}."
+        )
+    return cls
+
+
+def _construct(description: dict, jacobian):
+    """The unfitted estimator a saved ``{"class", "params"}`` description names."""
+    cls = _registered_class(description.get("class"))
+    params = {}
+    for key, value in description["params"].items():
+        if isinstance(value, dict):  # an unfitted sub-estimator
+            value = _construct(value, jacobian)
+        elif isinstance(value, list):
+            value = tuple(value)
+        params[key] = value
+    if "jacobian" in params:
+        params["jacobian"] = jacobian if params.get("kind") == "selection" else None
+    return cls(**params)
 
 
 def _state(estimator, prefix: str, arrays: dict) -> dict:
-    from ._constraints import ConstraintModel
-    from ._null_space import NullSpaceComponent
-    from ._projection import ProjectionLearner
-
-    meta: dict[str, Any] = {"class": type(estimator).__name__, "params": _params(estimator)}
-    if hasattr(estimator, "_persist_state"):
-        if _HOOKED_CLASSES.get(meta["class"]) != type(estimator).__module__:
-            raise TypeError(f"cannot save a {type(estimator).__name__}")
-        meta.update(estimator._persist_state(prefix, arrays))
-    elif isinstance(estimator, NullSpaceComponent):
-        arrays[prefix + "weights"] = estimator.weights_
-        meta["basis"] = _basis_state(estimator.basis_, prefix + "basis/", arrays)
-        arrays[prefix + "ranks"] = estimator.ranks_
-        arrays[prefix + "fold_costs"] = estimator.fold_costs_
-        arrays[prefix + "folds_kept"] = estimator.folds_kept_
-        arrays[prefix + "selection_costs"] = estimator.selection_costs_
-        meta["candidates"] = [list(candidate) for candidate in estimator.candidates_]
-        meta["scalars"] = {
-            "n_basis_": estimator.n_basis_,
-            "width_scale_": estimator.width_scale_,
-            "cost_": estimator.cost_,
-            "validation_cost_": estimator.validation_cost_,
-            "n_iter_": estimator.n_iter_,
-            "stop_reason_": estimator.stop_reason_,
-            "n_features_in_": estimator.n_features_in_,
-            "n_action_": estimator.n_action_,
-        }
-    elif isinstance(estimator, ConstraintModel):
-        arrays[prefix + "weights"] = estimator.weights_
-        arrays[prefix + "frames"] = estimator.frames_
-        if estimator.kind == "selection":
-            arrays[prefix + "selection"] = estimator.selection_
-        for name, values in estimator.rank_trace_.items():
-            arrays[prefix + "rank_trace/" + name] = values
-        meta["basis"] = _basis_state(estimator.basis_, prefix + "basis/", arrays)
-        meta["scalars"] = {
-            "n_constraints_": estimator.n_constraints_,
-            "rank_scale_": estimator.rank_scale_,
-            "rank_rule_": estimator.rank_rule_,
-            "identifiability_": estimator.identifiability_,
-            "n_iter_": estimator.n_iter_,
-            "stop_reason_": estimator.stop_reason_,
-            "n_features_in_": estimator.n_features_in_,
-            "n_action_": estimator.n_action_,
-            "n_task_": estimator.n_task_,
-        }
-    elif isinstance(estimator, ProjectionLearner):
-        meta["null_space"] = _state(estimator.null_space_, prefix + "null_space/", arrays)
-        meta["constraint"] = _state(estimator.constraint_, prefix + "constraint/", arrays)
-        meta["scalars"] = {
-            "refinement_": estimator.refinement_,
-            "n_constraints_": estimator.n_constraints_,
-            "n_features_in_": estimator.n_features_in_,
-            "n_action_": estimator.n_action_,
-        }
-    else:
-        raise TypeError(f"cannot save a {type(estimator).__name__}")
+    meta: dict[str, Any] = {"class": _registered_name(estimator), "params": _params(estimator)}
+    meta.update(estimator._persist_state(prefix, arrays))
     return meta
 
 
 def _from_state(meta: dict, prefix: str, arrays: dict, jacobian):
-    from ._constraints import ConstraintModel
-    from ._null_space import NullSpaceComponent
-    from ._projection import ProjectionLearner
-
-    classes = {
-        "NullSpaceComponent": NullSpaceComponent,
-        "ConstraintModel": ConstraintModel,
-        "ProjectionLearner": ProjectionLearner,
-    }
-    name = meta.get("class")
-    if isinstance(name, str) and name in _HOOKED_CLASSES:
-        classes[name] = getattr(importlib.import_module(_HOOKED_CLASSES[name]), name)
-    cls = classes.get(name)
-    if cls is None:
-        raise ValueError(f"model file names an unknown estimator class {meta.get('class')!r}.")
-    params = {
-        key: tuple(value) if isinstance(value, list) else value
-        for key, value in meta["params"].items()
-    }
-    if "jacobian" in params:
-        params["jacobian"] = jacobian if params.get("kind") == "selection" else None
-    estimator = cls(**params)
+    estimator = _construct(meta, jacobian)
     for key, value in meta["scalars"].items():
         setattr(estimator, key, value)
-    if name in _HOOKED_CLASSES:
-        estimator._restore_state(meta, prefix, arrays, jacobian)
-    elif cls is NullSpaceComponent:
-        estimator.weights_ = arrays[prefix + "weights"]
-        estimator.ranks_ = arrays[prefix + "ranks"]
-        estimator.fold_costs_ = arrays[prefix + "fold_costs"]
-        estimator.folds_kept_ = arrays[prefix + "folds_kept"].astype(bool)  # saved as float
-        estimator.selection_costs_ = arrays[prefix + "selection_costs"]
-        estimator.candidates_ = [tuple(candidate) for candidate in meta["candidates"]]
-        estimator.basis_ = _basis_from_state(meta["basis"], prefix + "basis/", arrays)
-    elif cls is ConstraintModel:
-        estimator.weights_ = arrays[prefix + "weights"]
-        estimator.frames_ = arrays[prefix + "frames"]
-        if estimator.kind == "selection":
-            estimator.selection_ = arrays[prefix + "selection"]
-        estimator.rank_trace_ = {
-            name: arrays[prefix + "rank_trace/" + name] for name in ("ns", "ts", "combined")
-        }
-        estimator.basis_ = _basis_from_state(meta["basis"], prefix + "basis/", arrays)
-    else:
-        estimator.null_space_ = _from_state(
-            meta["null_space"], prefix + "null_space/", arrays, None
-        )
-        estimator.constraint_ = _from_state(
-            meta["constraint"], prefix + "constraint/", arrays, jacobian
-        )
-        estimator._set_iterations()
+    estimator._restore_state(meta, prefix, arrays, jacobian)
     return estimator
 
 
-def _needs_jacobian(meta: dict) -> bool:
-    if meta.get("class") == "ProjectionLearner":
-        return _needs_jacobian(meta["constraint"])
-    if "constraint" in meta and isinstance(meta["constraint"], dict):
-        return _needs_jacobian(meta["constraint"])
-    return meta.get("params", {}).get("kind") == "selection"
+def _needs_jacobian(description: dict) -> bool:
+    """Whether a saved estimator, or one saved inside it, is of ``kind="selection"``."""
+    params = description.get("params", {})
+    if "jacobian" in params and params.get("kind") == "selection":
+        return True
+    inside = [*params.values(), *description.values()]  # sub-estimators, fitted or not
+    return any(
+        isinstance(value, dict) and "class" in value and _needs_jacobian(value)
+        for value in inside
+    )
 
 
 def _digest(arrays: dict[str, NDArray]) -> dict[str, str]:
@@ -239,12 +197,27 @@ def _digest(arrays: dict[str, NDArray]) -> dict[str, str]:
 
 
 def persist_state(estimator, prefix: str, arrays: dict) -> dict:
-    """State of a fitted sub-estimator (for the ``_persist_state`` hooks)."""
+    """State of a fitted sub-estimator (for the ``_persist_state`` hooks).
+
+    Parameters
+    ----------
+    estimator : PersistenceMixin
+        A fitted estimator of a registered class.
+    prefix : str
+        Prefix of the keys of its arrays, e.g. ``"null_space/"``.
+    arrays : dict of str to ndarray
+        The archive being written; the estimator's arrays are added.
+
+    Returns
+    -------
+    dict
+        Its class, parameters and the JSON-able part of its state.
+    """
     return _state(estimator, prefix, arrays)
 
 
 def restore_state(meta: dict, prefix: str, arrays: dict, jacobian=None):
-    """Rebuild a sub-estimator saved with :func:`persist_state`."""
+    """Rebuild a sub-estimator saved with :func:`persist_state` (for ``_restore_state``)."""
     return _from_state(meta, prefix, arrays, jacobian)
 
 
@@ -257,8 +230,9 @@ def save(estimator, path: str | os.PathLike) -> None:
 
     Parameters
     ----------
-    estimator : NullSpaceComponent, ConstraintModel or ProjectionLearner
-        A fitted estimator.
+    estimator : NullSpaceComponent, ConstraintModel, ClosedFormConstraint, PolicyLearner \
+            or ProjectionLearner
+        A fitted estimator (of any class in :func:`registered_classes`).
     path : str or path-like
     """
     from sklearn.utils.validation import check_is_fitted
@@ -292,13 +266,16 @@ def load(path: str | os.PathLike, *, jacobian: Callable | None = None):
 
     Returns
     -------
-    NullSpaceComponent, ConstraintModel or ProjectionLearner
+    NullSpaceComponent, ConstraintModel, ClosedFormConstraint, PolicyLearner or \
+            ProjectionLearner
+        The class named in the file, looked up in :func:`registered_classes`.
 
     Raises
     ------
     ValueError
-        If the file is missing, truncated, altered, of another format or version, or a
-        selection model is loaded without its ``jacobian``.
+        If the file is missing, truncated, altered, of another format or version, names
+        an estimator class this cclearn does not know, or holds a selection model and is
+        loaded without its ``jacobian``.
     """
     path = Path(path)
     if not path.is_file():
@@ -325,17 +302,22 @@ def load(path: str | os.PathLike, *, jacobian: Callable | None = None):
         raise ValueError(f"{str(path)!r} has corrupt metadata: {exc}") from None
     if not isinstance(document, dict) or document.get("format") != FORMAT_NAME:
         raise ValueError(f"{str(path)!r} is not a cclearn model file.")
-    if document.get("version") != FORMAT_VERSION:
+    version = document.get("version")
+    if version != FORMAT_VERSION:
+        newer = isinstance(version, int) and version > FORMAT_VERSION
         raise ValueError(
-            f"{str(path)!r} uses model format version {document.get('version')!r}; this "
-            f"cclearn reads version {FORMAT_VERSION}."
+            f"{str(path)!r} uses model format version {version!r}; this cclearn reads "
+            f"version {FORMAT_VERSION}"
+            + (" (the file was written by a newer cclearn: upgrade to load it)." if newer else ".")
         )
     digests = document.get("digests", {})
     if set(digests) != set(arrays) or _digest(arrays) != digests:
         raise ValueError(
             f"{str(path)!r} has been altered: its arrays do not match their recorded checksums."
         )
-    meta = document["model"]
+    meta = document.get("model")
+    if not isinstance(meta, dict) or not isinstance(meta.get("params"), dict):
+        raise ValueError(f"{str(path)!r} has incomplete model metadata: no estimator in it.")
     if _needs_jacobian(meta) and not callable(jacobian):
         raise ValueError(
             f"{str(path)!r} holds a kind='selection' model, whose Jacobian function is not "
@@ -343,5 +325,7 @@ def load(path: str | os.PathLike, *, jacobian: Callable | None = None):
         )
     try:
         return _from_state(meta, "", arrays, jacobian)
-    except (KeyError, TypeError) as exc:
-        raise ValueError(f"{str(path)!r} has incomplete model metadata: {exc}") from None
+    except ValueError as exc:  # e.g. an unknown class
+        raise ValueError(f"{str(path)!r}: {exc}") from None
+    except (KeyError, TypeError, AttributeError) as exc:
+        raise ValueError(f"{str(path)!r} has incomplete model metadata: {exc!r}") from None

@@ -4,26 +4,56 @@ Algorithm 1, line 1 is :class:`~cclearn.NullSpaceComponent` (eq. ``learn-uns``);
 is :class:`~cclearn.ConstraintModel` fitted on ũ_ns and ũ_ts = u − ũ_ns, or with
 ``method="closed_form"`` the eigen-decomposition estimator
 :class:`~cclearn._closed_form.ClosedFormConstraint` (Armesto et al., 2018).
+
+The two steps are either built from :class:`ProjectionLearner`'s documented arguments or
+given as unfitted estimators (``null_space=`` and ``constraint=``), whose parameters are
+then reachable in scikit-learn's nested way (``null_space__max_iter``,
+``constraint__screen_iter``, …) by ``get_params``, ``set_params`` and ``GridSearchCV``.
 """
 
 from __future__ import annotations
 
+import inspect
 from collections.abc import Callable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from sklearn.base import clone
 from sklearn.utils.validation import check_is_fitted
 
 from ._base import ActionEstimator
+from ._closed_form import ClosedFormConstraint
 from ._constraints import ConstraintModel
 from ._null_space import NullSpaceComponent, _candidates
+from ._persistence import persist_state, restore_state
 from ._refine import REFINABLE_KINDS, refine_with_null_space
 from ._validation import check_actions, check_choice, check_matrix, check_same_rows, make_rng
 
-__all__ = ["METHODS", "ProjectionLearner"]
+__all__ = ["METHODS", "NULL_SPACE_ARGUMENTS", "CONSTRAINT_ARGUMENTS", "ProjectionLearner"]
 
 #: Step-2 estimators: the paper's Levenberg–Marquardt fit or the closed form.
 METHODS = ("iterative", "closed_form")
+_STEP2_CLASSES = (ConstraintModel, ClosedFormConstraint)
+_STEP_EXAMPLES = {"null_space": "NullSpaceComponent()", "constraint": "ConstraintModel()"}
+
+#: Documented arguments that build step 1, each with its name in NullSpaceComponent.
+NULL_SPACE_ARGUMENTS = {
+    "n_basis": "n_basis",
+    "linear_features": "linear_features",
+    "width_scale": "width_scale",
+    "n_restarts": "n_restarts",
+}
+#: Documented arguments that build step 2, each with its name in the step-2 estimator
+#: (``method`` chooses that estimator's class).
+CONSTRAINT_ARGUMENTS = {
+    "kind": "kind",
+    "constraint_basis": "n_basis",
+    "objective": "objective",
+    "rank_objective": "rank_objective",
+    "n_constraints": "n_constraints",
+    "tol": "tol",
+    "jacobian": "jacobian",
+}
 
 
 class ProjectionLearner(ActionEstimator):
@@ -61,6 +91,34 @@ class ProjectionLearner(ActionEstimator):
         for the true Ñ. Then ũ_ns is re-estimated as the smooth fit of Ñ u. Supported for
         the iterative step 2 (every kind); ``"auto"`` refines there and skips the closed
         form, ``True`` raises for it.
+    null_space : NullSpaceComponent or None, default=None
+        Step 1 as an unfitted estimator, whose every parameter is then reachable as
+        ``null_space__<name>``; None builds it from ``n_basis``, ``linear_features``,
+        ``width_scale`` and ``n_restarts``.
+    constraint : ConstraintModel, ClosedFormConstraint or None, default=None
+        Step 2 as an unfitted estimator (``constraint__<name>``); None builds it from
+        ``method``, ``kind``, ``constraint_basis``, ``objective``, ``rank_objective``,
+        ``n_constraints``, ``tol`` and ``jacobian``.
+
+    Notes
+    -----
+    **Given steps.** A step given as an estimator is cloned and fitted with its own
+    parameters, so the documented arguments that would build it (listed under
+    ``null_space`` and ``constraint`` above, and in :data:`NULL_SPACE_ARGUMENTS` and
+    :data:`CONSTRAINT_ARGUMENTS`) must keep their defaults; setting one as well raises a
+    ``ValueError`` naming the nested parameter to set instead (``method`` may also name
+    the given estimator's own method). Two links between the steps hold as before:
+
+    * ``random_state`` seeds each step whose own ``random_state`` is None (a step with
+      its own seed keeps it);
+    * a step 2 built from the arguments takes step 1's chosen ``n_basis_`` (unless
+      ``constraint_basis`` is set) and ``width_scale_``; a given step 2 keeps its own
+      ``n_basis`` and ``width_scale``.
+
+    So ``ProjectionLearner(null_space=NullSpaceComponent(), random_state=0)`` fits
+    exactly as ``ProjectionLearner(random_state=0)``, and
+    ``GridSearchCV(ProjectionLearner(null_space=NullSpaceComponent()),
+    {"null_space__width_scale": [0.5, 1.0]})`` searches step 1's kernel width.
 
     Attributes
     ----------
@@ -98,6 +156,8 @@ class ProjectionLearner(ActionEstimator):
         random_state=None,
         method: str = "iterative",
         refine: str | bool = "auto",
+        null_space: NullSpaceComponent | None = None,
+        constraint: ConstraintModel | ClosedFormConstraint | None = None,
     ):
         self.kind = kind
         self.n_basis = n_basis
@@ -113,24 +173,59 @@ class ProjectionLearner(ActionEstimator):
         self.random_state = random_state
         self.method = method
         self.refine = refine
+        self.null_space = null_space
+        self.constraint = constraint
 
+    def set_params(self, **params) -> ProjectionLearner:
+        """Set parameters, nested ones of a given step included (``null_space__max_iter``).
+
+        Raises
+        ------
+        ValueError
+            For a nested parameter of a step that is None (built from the documented
+            arguments): give the step first, e.g. ``null_space=NullSpaceComponent()``.
+        """
+        for key in params:
+            step, nested, _ = key.partition("__")
+            if nested and step in ("null_space", "constraint"):
+                if params.get(step, getattr(self, step)) is None:
+                    example = _STEP_EXAMPLES[step]
+                    raise ValueError(
+                        f"cannot set {key}: {step} is None (built from the documented "
+                        f"arguments); give the step, e.g. {step}={example}, to reach its "
+                        "parameters."
+                    )
+        return super().set_params(**params)
+
+    # ------------------------------------------------------------------ the steps
     def _steps(self, rng: np.random.Generator) -> tuple[NullSpaceComponent, ActionEstimator]:
+        """Unfitted steps 1 and 2, seeded from ``rng`` (see the class Notes)."""
         seeds = rng.integers(np.iinfo(np.int32).max, size=2)
-        null_space = NullSpaceComponent(
-            self.n_basis,
-            linear_features=self.linear_features,
-            width_scale=self.width_scale,
-            n_restarts=self.n_restarts,
-            random_state=int(seeds[0]),
-        )
-        check_choice(self.method, "method", METHODS)
+        if self.null_space is None:
+            null_space = NullSpaceComponent(
+                self.n_basis,
+                linear_features=self.linear_features,
+                width_scale=self.width_scale,
+                n_restarts=self.n_restarts,
+                random_state=int(seeds[0]),
+            )
+        else:
+            null_space = self._given_step("null_space", (NullSpaceComponent,), int(seeds[0]))
+        method = check_choice(self.method, "method", METHODS)
+        if self.constraint is not None:
+            constraint = self._given_step("constraint", _STEP2_CLASSES, int(seeds[1]))
+            if method != self._default("method") and method != _method_of(constraint):
+                raise ValueError(
+                    f"method={method!r} disagrees with the given constraint, a "
+                    f"{type(constraint).__name__} (method {_method_of(constraint)!r}); "
+                    "leave method at its default or give the other estimator."
+                )
+            return null_space, constraint
         # with candidate bases for step 1, step 2 is checked with the first candidate and
         # given the chosen one once step 1 is fitted (see fit)
-        n_basis = _candidates(self.n_basis)[0]
-        width_scale = _candidates(self.width_scale)[0]
-        if self.method == "closed_form":
-            from ._closed_form import ClosedFormConstraint
-
+        n_basis = _candidates(null_space.n_basis)[0]
+        width_scale = _candidates(null_space.width_scale)[0]
+        if method == "closed_form":
             closed_form = ClosedFormConstraint(
                 self.kind,
                 n_basis if self.constraint_basis is None else self.constraint_basis,
@@ -154,6 +249,33 @@ class ProjectionLearner(ActionEstimator):
         )
         return null_space, constraint
 
+    def _default(self, name: str):
+        return inspect.signature(type(self).__init__).parameters[name].default
+
+    def _given_step(self, name: str, classes: tuple[type, ...], seed: int) -> ActionEstimator:
+        """A clone of the step given as ``name``, checked against the documented arguments."""
+        template = getattr(self, name)
+        if not isinstance(template, classes):
+            expected = " or ".join(cls.__name__ for cls in classes)
+            raise ValueError(
+                f"{name} must be an unfitted {expected}, or None; got {template!r}."
+            )
+        arguments = NULL_SPACE_ARGUMENTS if name == "null_space" else CONSTRAINT_ARGUMENTS
+        for argument, param in arguments.items():
+            value = getattr(self, argument)
+            if not _is_default(value, self._default(argument)):
+                raise ValueError(
+                    f"{argument}={value!r} builds the step given as {name}; set "
+                    f"{name}__{param} instead (the given {type(template).__name__} has "
+                    f"{param}={template.get_params(deep=False)[param]!r}), or leave "
+                    f"{argument} at its default {self._default(argument)!r}."
+                )
+        step = clone(template)
+        if step.random_state is None:
+            step.set_params(random_state=seed)
+        return step
+
+    # -------------------------------------------------------------------- fitting
     def fit(self, X: ArrayLike, U: ArrayLike) -> ProjectionLearner:
         """Learn ũ_ns, then the constraint and its rank.
 
@@ -172,11 +294,12 @@ class ProjectionLearner(ActionEstimator):
         null_space, constraint = self._steps(make_rng(self.random_state))
         # parameters of step 2 are checked before the (longer) step 1 runs
         constraint._check_params()
-        refine = self._refines()
+        refine = self._refines(constraint)
         null_space.fit(X, U)
-        if self.constraint_basis is None:
-            constraint.n_basis = null_space.n_basis_
-        constraint.width_scale = null_space.width_scale_
+        if self.constraint is None:  # step 2's basis follows step 1's choice
+            if self.constraint_basis is None:
+                constraint.n_basis = null_space.n_basis_
+            constraint.width_scale = null_space.width_scale_
         U_ts, U_ns = null_space.decompose(X, U)
         constraint.fit(X, U_ns, U_ts)
         self.null_space_ = null_space
@@ -211,10 +334,11 @@ class ProjectionLearner(ActionEstimator):
         X = check_matrix(X, "X", n_columns=self.n_features_in_)
         U = check_actions(U, "U")
         check_same_rows(X=X, U=U)
-        if self.method != "iterative" or self.kind not in REFINABLE_KINDS:
+        method, kind = _method_of(self.constraint_), self.constraint_.kind
+        if method != "iterative" or kind not in REFINABLE_KINDS:
             raise ValueError(
                 f"refinement needs method='iterative' and kind in {REFINABLE_KINDS}; got "
-                f"method={self.method!r}, kind={self.kind!r}."
+                f"method={method!r}, kind={kind!r}."
             )
         result = refine_with_null_space(
             self.constraint_, self.null_space_, X, U, random_state=self.random_state
@@ -230,14 +354,16 @@ class ProjectionLearner(ActionEstimator):
         self._set_iterations()
         return self
 
-    def _refines(self) -> bool:
+    def _refines(self, constraint: ActionEstimator) -> bool:
+        """Whether fit refines, for the (unfitted) step 2 ``constraint``."""
         if self.refine not in ("auto", True, False):
             raise ValueError(f"refine must be 'auto', True or False; got {self.refine!r}.")
-        supported = self.method == "iterative" and self.kind in REFINABLE_KINDS
+        method, kind = _method_of(constraint), constraint.kind
+        supported = method == "iterative" and kind in REFINABLE_KINDS
         if self.refine is True and not supported:
             raise ValueError(
                 "refine=True needs method='iterative' and kind in "
-                f"{REFINABLE_KINDS}; got method={self.method!r}, kind={self.kind!r}. "
+                f"{REFINABLE_KINDS}; got method={method!r}, kind={kind!r}. "
                 "Use refine='auto' to refine only where supported."
             )
         return bool(self.refine) and supported
@@ -273,3 +399,39 @@ class ProjectionLearner(ActionEstimator):
         """Split observed actions into (ũ_ts, ũ_ns), each of shape (n_samples, n_action)."""
         check_is_fitted(self, "null_space_")
         return self.null_space_.decompose(X, U)
+
+    # -------------------------------------------------------------- persistence
+    def _persist_state(self, prefix: str, arrays: dict) -> dict:
+        """Both fitted steps under their own prefixes; the JSON-able rest returned."""
+        return {
+            "null_space": persist_state(self.null_space_, prefix + "null_space/", arrays),
+            "constraint": persist_state(self.constraint_, prefix + "constraint/", arrays),
+            "scalars": {
+                "refinement_": self.refinement_,
+                "n_constraints_": self.n_constraints_,
+                "n_features_in_": self.n_features_in_,
+                "n_action_": self.n_action_,
+            },
+        }
+
+    def _restore_state(self, meta: dict, prefix: str, arrays: dict, jacobian) -> None:
+        """Set the fitted steps back (scalars are already set) and recount iterations."""
+        self.null_space_ = restore_state(meta["null_space"], prefix + "null_space/", arrays)
+        self.constraint_ = restore_state(
+            meta["constraint"], prefix + "constraint/", arrays, jacobian
+        )
+        self._set_iterations()
+
+
+def _method_of(constraint: ActionEstimator) -> str:
+    """``method`` of a step-2 estimator: "iterative" or "closed_form"."""
+    return "closed_form" if isinstance(constraint, ClosedFormConstraint) else "iterative"
+
+
+def _is_default(value, default) -> bool:
+    """Whether an argument keeps its default (every default here is a scalar or None)."""
+    if default is None or value is None:
+        return value is default
+    if isinstance(value, (list, tuple, np.ndarray)):
+        return False
+    return bool(value == default)
