@@ -62,6 +62,17 @@ ESTIMATORS = [
     ClosedFormConstraint("state_independent", random_state=0),
     ProjectionLearner(n_basis=3, n_restarts=1, random_state=0),
     ProjectionLearner(n_basis=3, n_restarts=1, method="closed_form", random_state=0),
+    # the steps as nested estimators (parameters null_space__*, constraint__*)
+    ProjectionLearner(
+        null_space=NullSpaceComponent(n_basis=3, n_restarts=1, max_iter=5),
+        constraint=ConstraintModel("state_independent", screen_iter=5),
+        random_state=0,
+    ),
+    ProjectionLearner(
+        null_space=NullSpaceComponent(n_basis=3, n_restarts=1),
+        constraint=ClosedFormConstraint("state_dependent", n_basis=3),
+        random_state=0,
+    ),
 ]
 
 

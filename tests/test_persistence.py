@@ -148,3 +148,157 @@ def test_unfitted_model_cannot_be_saved(tmp_path):
 
     with pytest.raises(NotFittedError):
         ProjectionLearner().save(tmp_path / "x.npz")
+
+
+# --------------------------------------------------------------------- registry
+def test_every_estimator_is_registered_under_the_name_files_carry():
+    from cclearn._persistence import registered_classes
+
+    registry = registered_classes()
+    for cls in (
+        cclearn.ClosedFormConstraint,
+        ConstraintModel,
+        NullSpaceComponent,
+        cclearn.PolicyLearner,
+        ProjectionLearner,
+    ):
+        assert registry[cls.__name__] is cls
+    assert "ActionEstimator" not in registry  # the base class has no state to save
+
+
+def fitted_attribute_uses(source: str) -> list[str]:
+    """Fitted attributes (``x.name_``) and estimator classes a module's code names."""
+    import ast
+
+    estimators = {"NullSpaceComponent", "ConstraintModel", "ClosedFormConstraint"}
+    estimators |= {"PolicyLearner", "ProjectionLearner"}
+    found = []
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.Attribute) and node.attr.endswith("_"):
+            if not node.attr.startswith("_"):
+                found.append(node.attr)
+        elif isinstance(node, ast.Name) and node.id in estimators:
+            found.append(node.id)
+    return found
+
+
+def test_persistence_holds_no_estimator_code():
+    """Regression: _persistence.py once wrote the fitted attributes of three estimators
+    itself, by name (49 uses), and imported them."""
+    import inspect
+
+    import cclearn._persistence as persistence
+
+    assert fitted_attribute_uses(inspect.getsource(persistence)) == []
+    assert fitted_attribute_uses("model.weights_ = ProjectionLearner()") == [
+        "weights_",
+        "ProjectionLearner",
+    ]
+
+
+def _edit_metadata(path, change):
+    def edit(arrays):
+        document = json.loads(arrays["__metadata__"].tobytes())
+        change(document)
+        arrays["__metadata__"] = np.frombuffer(json.dumps(document).encode(), dtype=np.uint8)
+
+    _rewrite(path, edit)
+
+
+def test_unknown_class_name_is_refused(tmp_path, fitted):
+    path = tmp_path / "model.npz"
+    fitted.save(path)
+    _edit_metadata(path, lambda document: document["model"].update({"class": "os.system"}))
+    with pytest.raises(ValueError, match="unknown estimator class 'os.system'"):
+        cclearn.load(path)
+
+
+def test_unknown_nested_class_name_is_refused(tmp_path, fitted):
+    path = tmp_path / "model.npz"
+    fitted.save(path)
+
+    def rename(document):
+        document["model"]["null_space"]["class"] = "Pipeline"
+
+    _edit_metadata(path, rename)
+    with pytest.raises(ValueError, match="unknown estimator class 'Pipeline'"):
+        cclearn.load(path)
+
+
+def test_newer_format_version_says_so(tmp_path, fitted):
+    path = tmp_path / "model.npz"
+    fitted.save(path)
+    _edit_metadata(path, lambda document: document.update({"version": 2}))
+    with pytest.raises(ValueError, match="version 2.*newer cclearn"):
+        cclearn.load(path)
+
+
+@pytest.mark.parametrize("model", [None, [], {"class": "ProjectionLearner"}])
+def test_metadata_without_a_model_is_refused(tmp_path, fitted, model):
+    path = tmp_path / "model.npz"
+    fitted.save(path)
+    _edit_metadata(path, lambda document: document.update({"model": model}))
+    with pytest.raises(ValueError, match="incomplete model metadata"):
+        cclearn.load(path)
+
+
+def test_missing_array_is_refused(tmp_path, fitted):
+    path = tmp_path / "model.npz"
+    fitted.save(path)
+
+    def drop(arrays):
+        del arrays["null_space/ranks"]
+        document = json.loads(arrays["__metadata__"].tobytes())
+        del document["digests"]["null_space/ranks"]
+        arrays["__metadata__"] = np.frombuffer(json.dumps(document).encode(), dtype=np.uint8)
+
+    _rewrite(path, drop)
+    with pytest.raises(ValueError, match="incomplete model metadata.*ranks"):
+        cclearn.load(path)
+
+
+def test_a_new_estimator_saves_through_the_same_hooks(tmp_path):
+    from cclearn._base import ActionEstimator
+
+    class MeanAction(ActionEstimator):
+        def __init__(self, scale=1.0):
+            self.scale = scale
+
+        def fit(self, X, U):
+            self.mean_ = self.scale * np.mean(U, axis=0)
+            self.n_features_in_ = np.shape(X)[1]
+            return self
+
+        def _persist_state(self, prefix, arrays):
+            arrays[prefix + "mean"] = self.mean_
+            return {"scalars": {"n_features_in_": self.n_features_in_}}
+
+        def _restore_state(self, meta, prefix, arrays, jacobian):
+            self.mean_ = arrays[prefix + "mean"]
+
+    model = MeanAction(scale=2.0).fit(np.zeros((3, 2)), np.arange(6.0).reshape(3, 2))
+    model.save(tmp_path / "mean.npz")
+    loaded = cclearn.load(tmp_path / "mean.npz")
+    assert type(loaded) is MeanAction
+    assert loaded.scale == 2.0
+    assert np.array_equal(loaded.mean_, model.mean_)
+
+
+def test_estimator_without_hooks_cannot_be_saved(tmp_path):
+    from cclearn._base import ActionEstimator
+
+    class NoHooks(ActionEstimator):
+        def fit(self, X, U):
+            self.done_ = True
+            return self
+
+    with pytest.raises(TypeError, match="persistence hooks"):
+        NoHooks().fit(None, None).save(tmp_path / "x.npz")
+    assert not (tmp_path / "x.npz").exists()
+
+
+def test_two_classes_cannot_share_a_saved_name():
+    with pytest.raises(TypeError, match="'NullSpaceComponent' is taken"):
+
+        class NullSpaceComponent(cclearn.NullSpaceComponent):
+            pass
