@@ -160,9 +160,10 @@ def test_nested_parameter_of_a_step_left_to_the_arguments_says_what_to_do():
         (dict(kind="selection", constraint=ConstraintModel()), "constraint__kind"),
         (dict(constraint_basis=4, constraint=ConstraintModel()), "constraint__n_basis"),
         (dict(tol=0.1, constraint=ClosedFormConstraint()), "constraint__tol"),
+        (dict(objective="ts", constraint=ClosedFormConstraint()), "has no objective"),
         (dict(method="closed_form", constraint=ConstraintModel()), "disagrees"),
-        (dict(null_space=ConstraintModel()), "null_space must be an unfitted NullSpace"),
-        (dict(constraint=NullSpaceComponent()), "constraint must be an unfitted Constraint"),
+        (dict(null_space=ConstraintModel()), "null_space must be a NullSpace"),
+        (dict(constraint=NullSpaceComponent()), "constraint must be a Constraint"),
         (dict(constraint="iterative"), "constraint must be"),
     ],
 )

@@ -249,8 +249,9 @@ class ProjectionLearner(ActionEstimator):
         )
         return null_space, constraint
 
-    def _default(self, name: str):
-        return inspect.signature(type(self).__init__).parameters[name].default
+    @staticmethod
+    def _default(name: str):
+        return inspect.signature(ProjectionLearner.__init__).parameters[name].default
 
     def _given_step(self, name: str, classes: tuple[type, ...], seed: int) -> ActionEstimator:
         """A clone of the step given as ``name``, checked against the documented arguments."""
@@ -258,18 +259,24 @@ class ProjectionLearner(ActionEstimator):
         if not isinstance(template, classes):
             expected = " or ".join(cls.__name__ for cls in classes)
             raise ValueError(
-                f"{name} must be an unfitted {expected}, or None; got {template!r}."
+                f"{name} must be a {expected} (its parameters configure the step; it is "
+                f"cloned, not fitted itself), or None; got {template!r}."
             )
         arguments = NULL_SPACE_ARGUMENTS if name == "null_space" else CONSTRAINT_ARGUMENTS
+        own = template.get_params(deep=False)
         for argument, param in arguments.items():
-            value = getattr(self, argument)
-            if not _is_default(value, self._default(argument)):
-                raise ValueError(
-                    f"{argument}={value!r} builds the step given as {name}; set "
-                    f"{name}__{param} instead (the given {type(template).__name__} has "
-                    f"{param}={template.get_params(deep=False)[param]!r}), or leave "
-                    f"{argument} at its default {self._default(argument)!r}."
-                )
+            value, default = getattr(self, argument), self._default(argument)
+            if _is_default(value, default):
+                continue
+            instead = (
+                f"set {name}__{param} instead (the given one has {param}={own[param]!r})"
+                if param in own
+                else f"a {type(template).__name__} has no {param}"
+            )
+            raise ValueError(
+                f"{argument}={value!r} would build the step given as {name}={template!r}: "
+                f"{instead}, or leave {argument} at its default {default!r}."
+            )
         step = clone(template)
         if step.random_state is None:
             step.set_params(random_state=seed)
