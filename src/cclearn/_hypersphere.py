@@ -1,4 +1,4 @@
-"""Unit vectors in hyperspherical coordinates (paper eq. ``alpha-representation``).
+"""Unit vectors in hyperspherical coordinates (paper eq. (11) ``alpha-representation``).
 
 A unit vector â ∈ R^d is written with d − 1 angles θ = (θ_1, …, θ_{d−1}):
 

@@ -1,6 +1,6 @@
 """Both steps of the paper's method chained: ũ_ns from (X, U), then Ã, Ñ and S.
 
-Algorithm 1, line 1 is :class:`~cclearn.NullSpaceComponent` (eq. ``learn-uns``); the rest
+Algorithm 1, line 1 is :class:`~cclearn.NullSpaceComponent` (eq. (5) ``learn-uns``); the rest
 is :class:`~cclearn.ConstraintModel` fitted on ũ_ns and ũ_ts = u − ũ_ns, or with
 ``method="closed_form"`` the eigen-decomposition estimator
 :class:`~cclearn._closed_form.ClosedFormConstraint` (Armesto et al., 2018).

@@ -3,9 +3,9 @@
 All three errors are normalised by N σ²_u, with σ²_u the total variance of the observed
 actions U (the trace of their covariance), so that 1 means "as large as the data's spread".
 
-* NPPE, eq. ``NPPE``:  (1 / N σ²_u) Σ_n ‖N_n π_n − Ñ_n π_n‖²
-* NPOE, eq. ``NPOE``:  (1 / N σ²_u) Σ_n ‖u_ns,n − Ñ_n u_ns,n‖² + ‖Ñ_n u_ts,n‖²
-* NNCE, eq. ``NNCE``:  (1 / N σ²_u) Σ_n ‖u_ns,n − ũ_ns,n‖²
+* NPPE, eq. (12) ``NPPE``:  (1 / N σ²_u) Σ_n ‖N_n π_n − Ñ_n π_n‖²
+* NPOE, eq. (13) ``NPOE``:  (1 / N σ²_u) Σ_n ‖u_ns,n − Ñ_n u_ns,n‖² + ‖Ñ_n u_ts,n‖²
+* NNCE, eq. (14) ``NNCE``:  (1 / N σ²_u) Σ_n ‖u_ns,n − ũ_ns,n‖²
 
 Errors of a learnt null-space policy π̃ (Howard et al. 2009) are normalised the same way
 but by σ²_π, the total variance of the true policy samples π_n, since they compare policies
@@ -48,7 +48,7 @@ def _projections(N: ArrayLike, name: str, n_samples: int, n_action: int) -> NDAr
 
 
 def nppe(N_true: ArrayLike, N_pred: ArrayLike, Pi: ArrayLike, U: ArrayLike) -> float:
-    """Normalised projected policy error, paper eq. ``NPPE``.
+    """Normalised projected policy error, paper eq. (12) ``NPPE``.
 
     Parameters
     ----------
@@ -72,7 +72,7 @@ def nppe(N_true: ArrayLike, N_pred: ArrayLike, Pi: ArrayLike, U: ArrayLike) -> f
 
 
 def npoe(N_pred: ArrayLike, U_ns: ArrayLike, U_ts: ArrayLike, U: ArrayLike) -> float:
-    """Normalised projected observation error, paper eq. ``NPOE``.
+    """Normalised projected observation error, paper eq. (13) ``NPOE``.
 
     Parameters
     ----------
@@ -96,7 +96,7 @@ def npoe(N_pred: ArrayLike, U_ns: ArrayLike, U_ts: ArrayLike, U: ArrayLike) -> f
 
 
 def nnce(U_ns: ArrayLike, U_ns_pred: ArrayLike, U: ArrayLike) -> float:
-    """Normalised null-space component error, paper eq. ``NNCE``.
+    """Normalised null-space component error, paper eq. (14) ``NNCE``.
 
     Parameters
     ----------

@@ -1,11 +1,11 @@
-"""Paper Fig. 4: why the rank of Ñ needs eq. ``learn-n-with-tasks``.
+"""Paper Fig. 4: why the rank of Ñ needs eq. (9) ``learn-n-with-tasks``.
 
 In 3-D action space the true constraint spans x and z (S = 2): task-space components lie
 in the xz plane, null-space components point along y. A learnt ũ_ns is never exact, so 5 %
 noise (of its scale) is added to it in every direction. Algorithm 1 is then run with each
 objective also as the rank objective and ``tol = 0`` (keep a vector while the objective
-does not grow): eq. ``learn-n-uns`` alone stops too early (S < 2, Ñ of too high a rank),
-eq. ``learn-n-uts`` alone never stops (S = 3, Ñ = 0), their sum finds S = 2.
+does not grow): eq. (7) ``learn-n-uns`` alone stops too early (S < 2, Ñ of too high a rank),
+eq. (8) ``learn-n-uts`` alone never stops (S = 3, Ñ = 0), their sum finds S = 2.
 """
 
 from __future__ import annotations
@@ -35,7 +35,11 @@ __all__ = ["NAME", "TRUE_N_CONSTRAINTS", "plot_rank_traces", "rank_data", "rank_
 
 NAME = "rank"
 TRUE_N_CONSTRAINTS = 2
-_LABELS = {"ns": "eq. learn-n-uns (ns)", "ts": "eq. learn-n-uts (ts)", "combined": "combined"}
+_LABELS = {
+    "ns": "eq. (7) learn-n-uns (ns)",
+    "ts": "eq. (8) learn-n-uts (ts)",
+    "combined": "combined",
+}
 
 
 def rank_data(

@@ -67,7 +67,7 @@ def fit_surface(
 
     The rule for S (Algorithm 1 with a tolerance tied to the noise): noise of standard
     deviation σ per coordinate puts energy about N σ² along every direction, so a true
-    constraint direction still "costs" about that much under eq. ``learn-n-uns`` while a
+    constraint direction still "costs" about that much under eq. (7) ``learn-n-uns`` while a
     false one costs the motion along it. A vector is kept while it raises the objective by
     at most ``noise_factor`` × N σ², i.e. ``tol = noise_factor · N σ² / Σ‖u‖²``.
 

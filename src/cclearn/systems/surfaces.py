@@ -24,9 +24,9 @@ Task part
 * ``"per_trajectory"`` (default): a* is drawn for each trajectory, so b varies between
   demonstrations through the same states, as the paper assumes (§3): S is identifiable.
 * ``"fixed"``: one a* for all trajectories, so b is a fixed function of the state and u
-  is one smooth field u(x); eq. ``learn-uns`` is then minimised by ũ_ns = u and the task
+  is one smooth field u(x); eq. (5) ``learn-uns`` is then minimised by ũ_ns = u and the task
   part cannot be told from the null-space part.
-* ``"none"``: b = 0 (u = N π), so eq. ``learn-n-with-tasks`` has no task term to reward a
+* ``"none"``: b = 0 (u = N π), so eq. (9) ``learn-n-with-tasks`` has no task term to reward a
   constraint.
 """
 
