@@ -132,7 +132,7 @@ def test_objective_residual_derivatives_match_finite_differences():
 
 def test_constraint_vector_derivatives_match_finite_differences():
     """The two ways ConstraintModel builds a vector, differentiated analytically."""
-    from cclearn._constraints import _charted_direction
+    from cclearn._kinds import charted_direction as _charted_direction
 
     rng = np.random.default_rng(4)
     n, q = 6, 4

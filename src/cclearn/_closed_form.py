@@ -89,11 +89,12 @@ from sklearn.utils.validation import check_is_fitted
 
 from ._base import ActionEstimator
 from ._basis import RadialBasis
+from ._directions import orthonormal_rows
+from ._kinds import ConstraintKind, make_kind
 from ._optimize import single_threaded_blas
 from ._step2 import (
     KINDS,
     ConstraintPredictions,
-    call_jacobian,
     check_common_params,
     check_components,
     varying_task_part,
@@ -219,30 +220,6 @@ class ClosedFormConstraint(ConstraintPredictions, ActionEstimator):
                 f"linear_features must be True or False; got {self.linear_features!r}."
             )
 
-    def _jacobians(self, X: NDArray[np.float64], n_action: int, n_task: int | None):
-        return call_jacobian(self.jacobian, X, n_action, n_task)
-
-    # ---------------------------------------------------------------- regressors
-    def _regressors(self, X: NDArray[np.float64]):
-        """Features (n, n_features) or Jacobians (n, n_task, n_action) at fitted states."""
-        if self.kind == "selection":
-            return self._jacobians(X, self.n_action_, self.n_task_)
-        if self.basis_ is not None:
-            return self.basis_.transform(X)
-        return np.ones((X.shape[0], 1))
-
-    def _lift(self, regressors, U: NDArray[np.float64]) -> NDArray[np.float64]:
-        """z_n = Φ(x_n) u_n for every sample, shape (n, n_parameters)."""
-        if self.kind == "selection":
-            return np.einsum("ntq,nq->nt", regressors, U)
-        return np.einsum("nf,nq->nfq", regressors, U).reshape(U.shape[0], -1)
-
-    def _row_metric(self, regressors, n_action: int) -> NDArray[np.float64]:
-        """D with wᵀ D w = Σ_n ‖w ᵀ Φ(x_n)‖², shape (n_parameters, n_parameters)."""
-        if self.kind == "selection":
-            return np.einsum("ntq,nsq->ts", regressors, regressors)
-        return np.kron(regressors.T @ regressors, np.eye(n_action))
-
     # ------------------------------------------------------------------ fitting
     def fit(
         self, X: ArrayLike, U_ns: ArrayLike, U_ts: ArrayLike | None = None
@@ -264,33 +241,16 @@ class ClosedFormConstraint(ConstraintPredictions, ActionEstimator):
         """
         self._check_params()
         X, U_ns, U_ts, energy_ns, energy_ts = check_components(X, U_ns, U_ts)
-        n_samples, n_action = U_ns.shape
+        n_action = U_ns.shape[1]
         rng = make_rng(self.random_state)
-
-        self.basis_ = None
+        kind = make_kind(self)
+        design = kind.fit_design(X, n_action, rng)
+        self.basis_ = design.basis
         self.n_action_ = n_action
-        self.n_task_ = n_action
-        if self.kind == "state_dependent":
-            if n_samples < self.n_basis:
-                raise ValueError(
-                    f"need at least as many samples as basis functions: got {n_samples} "
-                    f"samples and n_basis={self.n_basis}."
-                )
-            self.basis_ = RadialBasis(
-                self.n_basis, width_scale=self.width_scale, linear_features=self.linear_features
-            ).fit(X, rng)
-            regressors = self.basis_.transform(X)
-            shape = (regressors.shape[1], n_action)
-            max_constraints = n_action
-        elif self.kind == "selection":
-            regressors = self._jacobians(X, n_action, None)
-            self.n_task_ = regressors.shape[1]
-            shape = (1, self.n_task_)
-            max_constraints = min(self.n_task_, n_action)
-        else:
-            regressors = np.ones((n_samples, 1))
-            shape = (1, n_action)
-            max_constraints = n_action
+        self.n_task_ = design.n_task
+        regressors = kind.regressors(design)
+        shape = kind.component_shape(regressors, n_action)
+        max_constraints = min(design.n_task, n_action)
         if self.n_constraints is not None and self.n_constraints > max_constraints:
             raise ValueError(
                 f"n_constraints must be at most {max_constraints} here; got {self.n_constraints}."
@@ -298,10 +258,10 @@ class ClosedFormConstraint(ConstraintPredictions, ActionEstimator):
 
         # the task terms use the part of ũ_ts that varies between demonstrations at the
         # same state (see ConstraintModel and cclearn._step2.task_variation)
-        variation = varying_task_part(self, X, U_ts, regressors, rng)
+        variation = varying_task_part(kind, X, U_ts, regressors, rng)
         with single_threaded_blas():  # small dense problems: BLAS threads only cost here
             components, weights, spectrum = self._candidates(
-                regressors, U_ns, variation, energy_ns, n_action, shape
+                kind, regressors, U_ns, variation, energy_ns, shape
             )
         self.components_ = components
         self.component_weights_ = weights
@@ -311,13 +271,13 @@ class ClosedFormConstraint(ConstraintPredictions, ActionEstimator):
         # nested orthonormal bases V_1 ⊂ V_2 ⊂ … at the training states, all S' at once
         s_max = min(len(components), max_constraints)
         with single_threaded_blas():
-            rows = self._nested_rows(regressors, s_max)
+            rows = self._nested_rows(kind, regressors, s_max)
         trace = _objective_trace(rows, U_ns, variation)
         scale = energy_ns + energy_ts
         self.identifiability_ = None
         if self.n_constraints is not None:
             n_constraints = int(self.n_constraints)
-        elif U_ts is not None and self.kind == "selection":
+        elif U_ts is not None and not kind.splits_task_part:
             combined = trace["combined"]
             n_constraints = int(np.flatnonzero(combined <= combined.min() + _TIE * scale)[0])
         elif U_ts is not None:
@@ -333,23 +293,24 @@ class ClosedFormConstraint(ConstraintPredictions, ActionEstimator):
             growth = np.diff(trace["ns"]) > self.tol * energy_ns
             n_constraints = int(np.argmax(growth)) if growth.any() else s_max
         self.n_constraints_ = n_constraints
-        if self.kind == "selection":
-            self.selection_ = _orthonormal_rows(components[:n_constraints, 0, :])
+        selection = orthonormal_rows(components[:n_constraints, 0, :])
+        for name, value in kind.fitted_attributes(selection).items():
+            setattr(self, name, value)
         self.rank_trace_ = trace
         self.rank_scale_ = scale
         self.n_iter_, self.stop_reason_ = 0, "closed_form"
         return self
 
-    def _candidates(self, regressors, U_ns, U_ts, energy_ns, n_action, shape):
+    def _candidates(self, kind: ConstraintKind, regressors, U_ns, U_ts, energy_ns, shape):
         """Candidate rows (K, *shape) best first, their weights (K,) and the spectrum."""
-        Z_ns = self._lift(regressors, U_ns)
+        Z_ns = kind.lift(regressors, U_ns)
         M_ns = Z_ns.T @ Z_ns
-        D = self._row_metric(regressors, n_action)
+        D = kind.row_metric(regressors, U_ns.shape[1])
         n_samples, n_parameters = Z_ns.shape
         eye = np.eye(n_parameters)
         if U_ts is not None:
-            Z_ts = self._lift(regressors, U_ts)
-        if U_ts is not None and self.kind == "state_dependent":
+            Z_ts = kind.lift(regressors, U_ts)
+        if U_ts is not None and kind.rows_from_task_fraction:
             # task-energy fraction λ: M_ts w = λ (M_ns + M_ts + δ I) w, best (largest) first
             M_ts = Z_ts.T @ Z_ts
             B = M_ns + M_ts
@@ -393,20 +354,11 @@ class ClosedFormConstraint(ConstraintPredictions, ActionEstimator):
         vectors = vectors * (np.sqrt(n_samples) / size)[:, None]
         return vectors.reshape(n_keep, *shape), weights, spectrum
 
-    def _nested_rows(self, regressors, n_rows: int) -> NDArray[np.float64]:
+    def _nested_rows(self, kind: ConstraintKind, regressors, n_rows: int) -> NDArray[np.float64]:
         """Orthonormal rows (n, n_rows, n_action) whose first S' span Ã(x) with S' rows."""
-        n_samples = regressors.shape[0]
         if n_rows == 0:
-            return np.zeros((n_samples, 0, self.n_action_))
-        if self.kind == "state_dependent":
-            weighted = self.components_ * self.component_weights_[:, None, None]
-            stack = np.einsum("nf,kfq->nkq", regressors, weighted)
-            _, _, vh = np.linalg.svd(stack, full_matrices=False)
-            return vh[:, :n_rows, :]
-        rows = _orthonormal_rows(self.components_[:n_rows, 0, :])
-        if self.kind == "state_independent":
-            return np.broadcast_to(rows, (n_samples, *rows.shape)).copy()
-        return _orthonormal_stack(np.einsum("st,ntq->nsq", rows, regressors))
+            return np.zeros((regressors.shape[0], 0, self.n_action_))
+        return kind.nested_rows(regressors, self.components_, self.component_weights_, n_rows)
 
     # --------------------------------------------------------------- prediction
     def _rows(self, X: ArrayLike) -> NDArray[np.float64]:
@@ -414,9 +366,10 @@ class ClosedFormConstraint(ConstraintPredictions, ActionEstimator):
         X = check_matrix(X, "X", n_columns=self.n_features_in_)
         if self.n_constraints_ == 0:
             return np.zeros((X.shape[0], 0, self.n_action_))
-        regressors = self._regressors(X)
+        kind = make_kind(self)
+        design = kind.design_at(X, self.basis_, self.n_action_, self.n_task_)
         with single_threaded_blas():
-            return self._nested_rows(regressors, self.n_constraints_)
+            return self._nested_rows(kind, kind.regressors(design), self.n_constraints_)
 
     # -------------------------------------------------------------- persistence
     def _persist_state(self, prefix: str, arrays: dict) -> dict:
@@ -469,20 +422,6 @@ class ClosedFormConstraint(ConstraintPredictions, ActionEstimator):
                 linear_features=info["linear_features"],
             )
             self.basis_.set_params(arrays[prefix + "basis/centres"], info["width"])
-
-
-def _orthonormal_rows(rows: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Gram–Schmidt of the rows (S, m) in order: row s spans the first s + 1 given rows."""
-    if rows.shape[0] == 0:
-        return rows.copy()
-    q, r = np.linalg.qr(rows.T)
-    return (q * np.sign(np.where(np.diag(r) == 0, 1.0, np.diag(r)))).T
-
-
-def _orthonormal_stack(rows: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Per-sample Gram–Schmidt of stacked rows (n, S, m), nested as in _orthonormal_rows."""
-    q, _ = np.linalg.qr(np.swapaxes(rows, 1, 2))
-    return np.swapaxes(q, 1, 2)
 
 
 def _objective_trace(rows, U_ns, U_ts) -> dict[str, NDArray[np.float64]]:

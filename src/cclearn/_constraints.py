@@ -27,36 +27,28 @@ then sits in ũ_ts, where on raw ũ_ts it made the paper's rule add spurious vec
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from sklearn.utils.validation import check_is_fitted
 
 from ._base import ActionEstimator
-from ._basis import RadialBasis
-from ._directions import (
-    Direction,
-    chart_towards,
-    complement_basis,
-    framed_direction,
-    orthogonalise,
-    selection_rows,
-)
-from ._hypersphere import unit_vector, unit_vector_jacobian
-from ._null_space import _screening_subset
+from ._kinds import ConstraintKind, Design, make_kind
 from ._objectives import OBJECTIVES, objective_terms, vector_residuals
 from ._optimize import (
     LMResult,
     StructuredResiduals,
     minimise,
+    screen_and_refine,
     single_threaded_blas,
     summarise_reasons,
 )
 from ._step2 import (
     KINDS,
     ConstraintPredictions,
-    call_jacobian,
     check_common_params,
     check_components,
     varying_task_part,
@@ -73,21 +65,152 @@ from ._validation import (
 __all__ = ["ConstraintModel", "KINDS"]
 
 
-def _charted_direction(theta, chart, previous, derivative: bool) -> Direction:
-    """α_n = normalise(N_prev,n R â(θ_n)) with its derivative (constraint vectors in
-    action space). The projection N_prev keeps α orthogonal to the earlier vectors; it is
-    singular only where R â(θ_n) falls into their span, which the angles themselves
-    control and the fit avoids (a fixed basis of the free directions would instead break
-    wherever the earlier vectors swing into it)."""
-    raw = unit_vector(theta) @ chart.T
-    d_raw = np.einsum("qk,nkd->nqd", chart, unit_vector_jacobian(theta)) if derivative else None
-    return orthogonalise(raw, d_raw, previous)
+@dataclass
+class _RankRule:
+    """Line 4 of Algorithm 1: whether the s-th vector is kept (see the module notes).
+
+    With a task part (``strict``), a vector must lower the rank objective by more than
+    ``tol`` × ``unit`` = tol × Σ‖ũ_ts^⊥‖²; otherwise (b = 0, kind ``"selection"``, or
+    the one-term objectives of Fig. 4) it may raise it by at most tol × the energy.
+    """
+
+    objective: str
+    tol: float
+    strict: bool
+    unit: float
+
+    def stops(self, change: float) -> bool:
+        """True when a vector that changes the rank objective by ``change`` is rejected."""
+        return change >= -self.tol * self.unit if self.strict else change > self.tol * self.unit
+
+    def describe(self) -> str:
+        if self.strict:
+            return (
+                f"a vector is kept while it lowers {self.objective!r} by more than "
+                f"{self.tol * self.unit:.4g} (tol x the task variation)"
+            )
+        return (
+            f"a vector is kept while {self.objective!r} rises by at most "
+            f"{self.tol * self.unit:.4g} (tol x the energy)"
+        )
 
 
-def _free_directions(projection: NDArray[np.float64], k: int) -> NDArray[np.float64]:
-    """Orthonormal columns spanning the k leading eigenvectors of a (mean) projection."""
-    _, vectors = np.linalg.eigh(projection)
-    return vectors[:, ::-1][:, :k]
+@dataclass
+class _Vector:
+    """One fitted constraint vector: its angle weights W_s (n_angles, n_features), frame R_s
+    (or the basis B of the free task directions), new row of Λ (selection, else None),
+    values α_s(x_n) (n, Q), and the iterations and last stopping reason of its fits."""
+
+    weights: NDArray[np.float64]
+    frame: NDArray[np.float64]
+    row: NDArray[np.float64] | None
+    alpha: NDArray[np.float64]
+    n_iter: int
+    reason: str | None
+
+
+def _take(array: NDArray | None, rows) -> NDArray | None:
+    return None if array is None else array[rows]
+
+
+def _vector_problem(vector_map, features, U_ns, W_ts, objective, weights):
+    """``evaluate`` of :func:`~cclearn._optimize.minimise` for one vector: its residuals
+    under ``objective`` (eqs. (7)–(9), one vector's terms) and their factored Jacobian."""
+    alpha = vector_map(features @ weights.T)[0]
+    return StructuredResiduals(*vector_residuals(alpha, U_ns, W_ts, objective))
+
+
+class _VectorFit:
+    """Lines 3 and 6 of Algorithm 1: fit α_s orthogonal to the vectors before it.
+
+    The vector is α_n = normalise(N_prev,n R â(θ_n)), â the unit vector of eq. (11) and R
+    a fixed rotation taking the start direction to â(π/2, …, π/2), a quarter turn from
+    every singularity of the angles; for ``"selection"`` the new row of Λ is B â(θ) with
+    B a basis of the task-space directions left by the earlier rows, and α_n spans the
+    new row of Λ J_n (the kind builds both, :meth:`ConstraintKind.vector_map`). Its starts
+    come from the kind; they are screened on a subset and the best refined
+    (:func:`~cclearn._optimize.screen_and_refine`), or each fitted on all rows.
+    """
+
+    def __init__(
+        self, kind: ConstraintKind, design: Design, previous, rows, U_ns, U_ts, objective, floor
+    ):
+        self.kind, self.design, self.previous, self.rows = kind, design, previous, rows
+        self.U_ns, self.objective, self.floor = U_ns, objective, floor
+        # the task part not yet explained by the earlier vectors, Ñ_{s−1} ũ_ts
+        self.W_ts = None
+        if U_ts is not None:
+            along = np.einsum("nsq,nq->ns", previous, U_ts)
+            self.W_ts = U_ts - np.einsum("nsq,ns->nq", previous, along)
+        self.free = kind.free_directions(previous, rows)
+        n_angles = kind.n_angles(self.free, U_ns.shape[1])
+        self.start = kind.start_weights(n_angles, design.features.shape[1])
+
+    def vector_map(self, frame, rows=slice(None)) -> Callable:
+        """θ → (Direction, new row of Λ) on the samples ``rows``."""
+        return self.kind.vector_map(
+            frame, self.previous[rows], self.rows, _take(self.design.jacobians, rows)
+        )
+
+    def problem(self, start_direction, rows=slice(None)):
+        """The residual problem of :func:`~cclearn._optimize.screen_and_refine`."""
+        frame = self.kind.frame(self.free, start_direction)
+        features = self.design.features[rows]
+        evaluate = functools.partial(
+            _vector_problem,
+            self.vector_map(frame, rows),
+            features,
+            self.U_ns[rows],
+            _take(self.W_ts, rows),
+            self.objective,
+        )
+        return evaluate, features, self.start
+
+    def rank_value(self, result: LMResult, start_direction) -> float:
+        """Eq. (9) for this vector (kinds that rank their starts, with a task part; else
+        the fit's own cost): eq. (7) has a whole subspace of minimisers wherever ũ_ns
+        misses a free direction, and among them the one that explains the task variation
+        best is kept. (For state-dependent rows the varying part of ũ_ts is not confined
+        to their span, so there the fit's cost decides.)"""
+        if self.W_ts is None or not self.kind.ranks_starts:
+            return result.cost
+        vector_map = self.vector_map(self.kind.frame(self.free, start_direction))
+        alpha = vector_map(self.design.features @ result.weights.T, derivative=False)[0]
+        residuals, _ = vector_residuals(alpha, self.U_ns, self.W_ts, "combined")
+        return float(np.sum(residuals**2))
+
+    def run(self, n_restarts, screen_iter: int, max_iter: int, rng) -> _Vector:
+        """Fit the vector from the kind's starts and return it with its iterations."""
+        starts = self.kind.vector_starts(
+            self.free, self.U_ns, self.W_ts, self.objective, n_restarts, rng
+        )
+        if self.free.shape[1] == 1:  # one direction left: fixed up to sign, nothing to fit
+            return self._vector(starts[0], self.start, 0, None)
+        if self.kind.screens_starts and len(starts) > 1:
+            screened = screen_and_refine(
+                starts,
+                self.problem,
+                len(self.U_ns),
+                rng,
+                screen_iter=screen_iter,
+                refine_iter=max_iter,
+                cost_floor=self.floor,
+            )
+            result = screened.result
+            return self._vector(starts[screened.index], result.weights, screened.n_iter, result)
+        fits = [
+            minimise(*self.problem(start), max_iter=max_iter, cost_floor=self.floor)
+            for start in starts
+        ]
+        best = min(range(len(starts)), key=lambda i: self.rank_value(fits[i], starts[i]))
+        n_iter = sum(fit.n_iter for fit in fits)
+        return self._vector(starts[best], fits[best].weights, n_iter, fits[-1])
+
+    def _vector(self, start_direction, weights, n_iter, last: LMResult | None) -> _Vector:
+        frame = self.kind.frame(self.free, start_direction)
+        alpha, row = self.vector_map(frame)(self.design.features @ weights.T, derivative=False)
+        reason = None if last is None else last.reason
+        return _Vector(weights, frame, row, alpha.alpha, n_iter, reason)
 
 
 class ConstraintModel(ConstraintPredictions, ActionEstimator):
@@ -219,9 +342,6 @@ class ConstraintModel(ConstraintPredictions, ActionEstimator):
         check_positive_int(self.screen_iter, "screen_iter")
         check_positive_int(self.max_iter, "max_iter")
 
-    def _jacobians(self, X: NDArray[np.float64], n_action: int, n_task: int | None):
-        return call_jacobian(self.jacobian, X, n_action, n_task)
-
     # ------------------------------------------------------------------ fitting
     def fit(self, X: ArrayLike, U_ns: ArrayLike, U_ts: ArrayLike | None = None) -> ConstraintModel:
         """Fit the constraint vectors and choose their number.
@@ -241,267 +361,115 @@ class ConstraintModel(ConstraintPredictions, ActionEstimator):
         """
         self._check_params()
         X, U_ns, U_ts, energy_ns, energy_ts = check_components(X, U_ns, U_ts)
-        n_action = U_ns.shape[1]
         if U_ts is None:
             for name in ("objective", "rank_objective"):
                 if getattr(self, name) == "ts":
                     raise ValueError(f"{name}='ts' needs U_ts; got U_ts=None.")
-        n_samples = X.shape[0]
         rng = make_rng(self.random_state)
-
-        if self.kind == "state_dependent":
-            if n_samples < self.n_basis:
-                raise ValueError(
-                    f"need at least as many samples as basis functions: got {n_samples} "
-                    f"samples and n_basis={self.n_basis}."
-                )
-            basis = RadialBasis(
-                self.n_basis, width_scale=self.width_scale, linear_features=self.linear_features
-            ).fit(X, rng)
-            features = basis.transform(X)
-            self.basis_ = basis
-        else:
-            features = np.ones((n_samples, 1))
-            self.basis_ = None
-        if self.kind == "selection":
-            jacobians = self._jacobians(X, n_action, None)
-            n_task = jacobians.shape[1]
-            max_constraints = min(n_task, n_action)
-        else:
-            jacobians, n_task, max_constraints = None, n_action, n_action
+        kind = make_kind(self)
+        design = kind.fit_design(X, U_ns.shape[1], rng)
+        max_constraints = min(design.n_task, U_ns.shape[1])
         if self.n_constraints is not None and self.n_constraints > max_constraints:
             raise ValueError(
                 f"n_constraints must be at most {max_constraints} here; got {self.n_constraints}."
             )
-
         # the task terms use the part of ũ_ts that varies between demonstrations at the
         # same state (see the module notes); without U_ts they are zero
-        # (``"selection"`` keeps raw ũ_ts and the tolerance rule: Λ J(x) is not a smooth
-        # field that the split could be made in, and the arm's rule is unchanged)
-        variation = varying_task_part(self, X, U_ts, features, rng)
-        strict = (
-            U_ts is not None and self.kind != "selection" and self.rank_objective == "combined"
-        )
-        if strict:
-            unit = float(np.sum(variation**2))
-        else:
-            unit = energy_ns + energy_ts
-
-        previous = np.zeros((n_samples, 0, n_action))
-        rows = np.zeros((0, n_task))
-        weights, frames, terms = [], [], [objective_terms(previous, U_ns, variation)]
+        variation = varying_task_part(kind, X, U_ts, design.features, rng)
+        strict = U_ts is not None and kind.splits_task_part and self.rank_objective == "combined"
+        unit = float(np.sum(variation**2)) if strict else energy_ns + energy_ts
+        rule = _RankRule(self.rank_objective, self.tol, strict, unit)
         n_tries = max_constraints if self.n_constraints is None else self.n_constraints
-        self._n_iter, self._reasons = 0, []
-        first_row = None
-        for _ in range(n_tries):
-            with single_threaded_blas():
-                theta, frame, row, alpha = self._fit_vector(
-                    features, previous, rows, jacobians, U_ns, variation, rng, 1e-20 * unit
-                )
-            if first_row is None:
-                first_row = alpha
-            candidate = np.concatenate([previous, alpha[:, None, :]], axis=1)
-            terms.append(objective_terms(candidate, U_ns, variation))
-            change = terms[-1][self.rank_objective] - terms[-2][self.rank_objective]
-            # with a task part: keep a_s only if it lowers eq. learn-n-with-tasks by more
-            # than tol × Σ‖ũ_ts^⊥‖²; otherwise (b = 0, or the one-term objectives of
-            # Fig. 4): while the objective grows by at most tol × its unit
-            stop = change >= -self.tol * unit if strict else change > self.tol * unit
-            if self.n_constraints is None and stop:
-                break
-            previous = candidate
-            weights.append(theta)
-            frames.append(frame)
-            if row is not None:
-                rows = np.vstack([rows, row])
+        kept, tried, terms = self._algorithm_1(kind, design, U_ns, variation, rule, n_tries, rng)
 
-        size = n_task if self.kind == "selection" else n_action
-        # vector s has size − s − 1 angles and a frame of size − s columns; both are
-        # stored padded with zeros to a common shape
-        self.weights_ = np.zeros((len(weights), size - 1, features.shape[1]))
-        self.frames_ = np.zeros((len(weights), size, size))
-        for s, (w, frame) in enumerate(zip(weights, frames, strict=True)):
-            self.weights_[s, : w.shape[0]] = w
-            self.frames_[s, :, : frame.shape[1]] = frame
-        self.n_constraints_ = len(weights)
-        if self.kind == "selection":
-            self.selection_ = rows
+        self._store_vectors(kind, design, kept)
         self.rank_trace_ = {name: np.array([t[name] for t in terms]) for name in OBJECTIVES}
         self.rank_scale_ = unit
-        self.rank_rule_ = (
-            f"a vector is kept while it lowers {self.rank_objective!r} by more than "
-            f"{self.tol * unit:.4g} (tol x the task variation)"
-            if strict
-            else f"a vector is kept while {self.rank_objective!r} rises by at most "
-            f"{self.tol * unit:.4g} (tol x the energy)"
-        )
+        self.rank_rule_ = rule.describe()
         self.identifiability_ = None
         if self.n_constraints is None and strict:
+            first_row = tried[0].alpha if tried else None
             self.identifiability_ = warn_if_unidentifiable(
                 U_ns + U_ts, float(np.sum(variation**2)), first_row, float(self.tol)
             )
-        self.n_iter_ = self._n_iter
-        self.stop_reason_ = summarise_reasons(self._reasons)
-        del self._n_iter, self._reasons
+        self.n_iter_ = sum(vector.n_iter for vector in tried)
+        self.stop_reason_ = summarise_reasons([v.reason for v in tried if v.reason is not None])
         self.n_features_in_ = X.shape[1]
-        self.n_action_ = n_action
-        self.n_task_ = n_task
+        self.n_action_ = U_ns.shape[1]
+        self.n_task_ = design.n_task
         return self
 
-    def _fit_vector(self, features, previous, rows, jacobians, U_ns, U_ts, rng, floor):
-        """Fit one constraint vector orthogonal to those before it.
+    def _algorithm_1(self, kind, design, U_ns, U_ts, rule, n_tries, rng):
+        """Algorithm 1 of the paper: fit vectors one at a time while eq. (9) says keep.
 
-        The vector is α_n = normalise(N_prev,n R â(θ_n)), â the unit vector of eq.
-        ``alpha-representation`` and R a fixed rotation taking the start direction to
-        â(π/2, …, π/2), a quarter turn from every singularity of the angles. For
-        ``"selection"`` the new row of Λ is B â(θ) with B a basis of the task-space
-        directions left by the earlier rows, and α_n spans the new row of Λ J_n.
+        ======================================================  ===========================
+        Algorithm 1 (paper)                                     here
+        ======================================================  ===========================
+        2: Ã ← ∅, s ← 1                                         ``previous``: no rows yet
+        3: learn α_1 by minimising eq. (7)                      first ``_VectorFit.run``
+        4: while adding α_s does not increase eq. (9)           ``rule.stops(change)``
+        5:   Ã ← [α_1 … α_s]ᵀ, s ← s + 1                         ``previous`` += α_s
+        6:   learn α_s by eq. (7), α_s ⟂ α_j for all j < s       next ``_VectorFit.run``
+        8: return Ã                                             ``kept``
+        ======================================================  ===========================
+
+        Eq. (7) is the default ``objective``; the rank objective (eq. (9) by default) is
+        ``U_ts`` as the task variation ũ_ts^⊥ (see the module notes). With a fixed
+        ``n_constraints`` every vector tried is kept.
 
         Returns
         -------
-        weights : ndarray of shape (k - 1, n_features)
-        frame : ndarray of shape (n_action, n_action) or (n_task, k)
-            R, or for selection the basis B of the free task-space directions.
-        row : ndarray of shape (n_task,) or None
-            The new row of Λ (selection kind).
-        alpha : ndarray of shape (n_samples, n_action)
+        kept : list of _Vector
+        tried : list of _Vector
+            Every vector fitted, the rejected last one included.
+        terms : list of dict
+            Eqs. (7), (8), (9) with 0, 1, … of the tried vectors (:func:`objective_terms`).
         """
-        W_ts = None
-        if U_ts is not None:
-            along = np.einsum("nsq,nq->ns", previous, U_ts)
-            W_ts = U_ts - np.einsum("nsq,ns->nq", previous, along)
-        if self.kind == "selection":
-            free = _free_directions(np.eye(rows.shape[1]) - rows.T @ rows, len(rows.T) - len(rows))
-            candidates = self._selection_starts(free, rng)
-        else:
-            mean_projection = np.eye(U_ns.shape[1]) - np.mean(
-                np.einsum("nsq,nsr->nqr", previous, previous), axis=0
-            )
-            free = _free_directions(mean_projection, U_ns.shape[1] - previous.shape[1])
-            candidates = self._unit_starts(free, U_ns, W_ts, rng)
-        k = free.shape[1]
-        log: list[LMResult] = []  # every Levenberg–Marquardt run, the final one last
-
-        def make_direction(frame, idx=slice(None)):
-            """α on the samples ``idx`` for the given frame (all samples by default)."""
-            prev = previous[idx]
-            if self.kind == "selection":
-                row_basis = complement_basis(rows[None], frame)
-                jac = jacobians[idx]
-
-                def direction(theta, derivative=True):
-                    row_dir = framed_direction(theta[:1], row_basis, derivative=derivative)
-                    v = np.einsum("ntq,t->nq", jac, row_dir.alpha[0])
-                    dv = None
-                    if derivative:
-                        dv = np.einsum("ntq,td->nqd", jac, row_dir.d_alpha[0])
-                    return orthogonalise(v, dv, prev), row_dir.alpha[0]
-
-            else:
-
-                def direction(theta, derivative=True):
-                    return _charted_direction(theta, frame, prev, derivative), None
-
-            return direction
-
-        n_features = features.shape[1]
-        n_rbf = self.n_basis if self.kind == "state_dependent" else 1
-        n_angles = k - 1 if self.kind == "selection" else U_ns.shape[1] - 1
-        start = np.zeros((n_angles, n_features))
-        start[:, :n_rbf] = np.pi / 2  # β sums to one: θ(x) = π/2, â = e_k everywhere
-
-        def fit(candidate, max_iter, weights=start, idx=slice(None)):
-            if self.kind == "selection":
-                frame = free @ chart_towards(free.T @ candidate)
-            else:
-                frame = chart_towards(candidate)
-            if k == 1:  # one direction left: fixed up to sign, nothing to fit
-                return weights, 0.0, frame
-            direction = make_direction(frame, idx)
-            F, target_ns = features[idx], U_ns[idx]
-            target_ts = None if W_ts is None else W_ts[idx]
-
-            def evaluate(w: NDArray[np.float64]) -> StructuredResiduals:
-                alpha = direction(F @ w.T)[0]
-                return StructuredResiduals(
-                    *vector_residuals(alpha, target_ns, target_ts, self.objective)
+        previous = np.zeros((len(U_ns), 0, U_ns.shape[1]))  # line 2
+        rows = np.zeros((0, design.n_task))
+        kept, tried, terms = [], [], [objective_terms(previous, U_ns, U_ts)]
+        for _ in range(n_tries):
+            with single_threaded_blas():  # lines 3 and 6
+                fit = _VectorFit(
+                    kind, design, previous, rows, U_ns, U_ts, self.objective, 1e-20 * rule.unit
                 )
+                vector = fit.run(self.n_restarts, self.screen_iter, self.max_iter, rng)
+            tried.append(vector)
+            candidate = np.concatenate([previous, vector.alpha[:, None, :]], axis=1)
+            terms.append(objective_terms(candidate, U_ns, U_ts))
+            change = terms[-1][rule.objective] - terms[-2][rule.objective]
+            if self.n_constraints is None and rule.stops(change):  # line 4
+                break
+            previous = candidate  # line 5
+            kept.append(vector)
+            if vector.row is not None:
+                rows = np.vstack([rows, vector.row])
+        return kept, tried, terms
 
-            result = minimise(evaluate, F, weights, max_iter=max_iter, cost_floor=floor)
-            log.append(result)
-            return result.weights, result.cost, frame
-
-        def rank_value(result, idx=slice(None)):
-            """Eq. learn-n-with-tasks for this vector on ``idx`` (constant kind with a task
-            part; else the fit's own cost): eq. learn-n-uns has a whole subspace of
-            minimisers wherever ũ_ns misses a free direction, and among them the one that
-            explains the task variation best is kept. (For state-dependent rows the varying
-            part of ũ_ts is not confined to their span, so there the fit's cost decides.)"""
-            if W_ts is None or self.kind != "state_independent":
-                return result[1]
-            weights, _, frame = result
-            alpha = make_direction(frame, idx)(features[idx] @ weights.T, derivative=False)[0]
-            residuals, _ = vector_residuals(alpha, U_ns[idx], W_ts[idx], "combined")
-            return float(np.sum(residuals**2))
-
-        if k == 1:
-            best = fit(candidates[0], 0)
-        elif self.kind == "state_dependent" and len(candidates) > 1:
-            # screen on at most SCREEN_SAMPLES samples, refine the winner on all
-            subset = _screening_subset(len(U_ns), rng)
-            screened = [(fit(c, self.screen_iter, idx=subset), c) for c in candidates]
-            (weights, _, _), candidate = min(screened, key=lambda r: rank_value(r[0], subset))
-            best = fit(candidate, self.max_iter, weights)
-        else:
-            best = min((fit(c, self.max_iter) for c in candidates), key=rank_value)
-
-        weights, _, frame = best
-        alpha, row = make_direction(frame)(features @ weights.T, derivative=False)
-        self._n_iter += sum(result.n_iter for result in log)
-        if log:
-            self._reasons.append(log[-1].reason)
-        return weights, frame, row, alpha.alpha
-
-    def _unit_starts(self, free, U_ns, W_ts, rng) -> list[NDArray[np.float64]]:
-        """Start directions: principal directions of an objective, then random ones.
-
-        A constant α minimises αᵀ C α, C = Σ ũ_ns ũ_nsᵀ − Σ w wᵀ (w the task variation not
-        yet explained), terms as in the fitting objective. For ``"state_independent"``
-        with a task part both terms are used whatever the fitting objective, i.e. the
-        starts are those of eq. ``learn-n-with-tasks``: with eq. ``learn-n-uns`` alone, the
-        eigenvectors of a (near-)degenerate null eigenspace of Σ ũ_ns ũ_nsᵀ are arbitrary.
-        """
-        C = np.zeros((U_ns.shape[1], U_ns.shape[1]))
-        by_rank = W_ts is not None and self.kind == "state_independent"
-        if self.objective in ("ns", "combined") or by_rank:
-            C += U_ns.T @ U_ns
-        if (self.objective in ("ts", "combined") or by_rank) and W_ts is not None:
-            C -= W_ts.T @ W_ts
-        _, sub = np.linalg.eigh(free.T @ C @ free)
-        candidates = [free @ sub[:, i] for i in range(sub.shape[1])]
-        random = rng.standard_normal((int(self.n_restarts), free.shape[1]))
-        return candidates + [free @ r for r in random]
-
-    def _selection_starts(self, free, rng) -> list[NDArray[np.float64]]:
-        """Start rows of Λ: the free task-space directions, then random ones."""
-        random = rng.standard_normal((int(self.n_restarts), free.shape[1]))
-        return [free[:, i] for i in range(free.shape[1])] + [free @ r for r in random]
+    def _store_vectors(self, kind: ConstraintKind, design: Design, vectors) -> None:
+        """``weights_``, ``frames_``, ``n_constraints_``, ``basis_`` and the kind's own."""
+        size = design.n_task
+        # vector s has size − s − 1 angles (selection) and a frame of size − s columns;
+        # both are stored padded with zeros to a common shape
+        self.weights_ = np.zeros((len(vectors), size - 1, design.features.shape[1]))
+        self.frames_ = np.zeros((len(vectors), size, size))
+        for s, vector in enumerate(vectors):
+            self.weights_[s, : vector.weights.shape[0]] = vector.weights
+            self.frames_[s, :, : vector.frame.shape[1]] = vector.frame
+        self.n_constraints_ = len(vectors)
+        self.basis_ = design.basis
+        rows = np.array([v.row for v in vectors if v.row is not None]).reshape(-1, design.n_task)
+        for name, value in kind.fitted_attributes(rows).items():
+            setattr(self, name, value)
 
     # --------------------------------------------------------------- prediction
     def _rows(self, X: ArrayLike) -> NDArray[np.float64]:
         """Orthonormal constraint vectors α̂_1 … α̂_S at each state, shape (n, S, Q)."""
         check_is_fitted(self, "n_constraints_")
         X = check_matrix(X, "X", n_columns=self.n_features_in_)
-        n_samples = X.shape[0]
-        previous = np.zeros((n_samples, 0, self.n_action_))
         if self.n_constraints_ == 0:
-            return previous
-        if self.kind == "selection":
-            jacobians = self._jacobians(X, self.n_action_, self.n_task_)
-            return selection_rows(self.selection_, jacobians)
-        features = self.basis_.transform(X) if self.basis_ is not None else np.ones((n_samples, 1))
-        for s in range(self.n_constraints_):
-            theta = features @ self.weights_[s].T
-            alpha = _charted_direction(theta, self.frames_[s], previous, False).alpha
-            previous = np.concatenate([previous, alpha[:, None, :]], axis=1)
-        return previous
+            return np.zeros((X.shape[0], 0, self.n_action_))
+        kind = make_kind(self)
+        design = kind.design_at(X, self.basis_, self.n_action_, self.n_task_)
+        selection = getattr(self, "selection_", None)
+        return kind.fitted_rows(design, self.weights_, self.frames_, selection)

@@ -28,6 +28,8 @@ __all__ = [
     "chart_towards",
     "complement_basis",
     "framed_direction",
+    "orthonormal_rows",
+    "orthonormal_stack",
     "selection_rows",
 ]
 
@@ -166,3 +168,21 @@ def framed_direction(
     if not derivative:
         return Direction(alpha, None)
     return Direction(alpha, np.einsum("nqk,nkd->nqd", basis, unit_vector_jacobian(theta)))
+
+
+def orthonormal_rows(rows: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Gram–Schmidt of the rows (S, m) in order: row s spans the first s + 1 given rows.
+
+    Signs follow the given rows (positive diagonal of the triangular factor).
+    """
+    if rows.shape[0] == 0:
+        return rows.copy()
+    q, r = np.linalg.qr(rows.T)
+    return (q * np.sign(np.where(np.diag(r) == 0, 1.0, np.diag(r)))).T
+
+
+def orthonormal_stack(rows: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Per-sample Gram–Schmidt of stacked rows (n, S, m), nested as in
+    :func:`orthonormal_rows` (signs as NumPy's QR gives them)."""
+    q, _ = np.linalg.qr(np.swapaxes(rows, 1, 2))
+    return np.swapaxes(q, 1, 2)

@@ -50,6 +50,7 @@ good solutions (measured on arm xθ: training cost 0.85 with it against 6e-4 wit
 from __future__ import annotations
 
 import copy
+import functools
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -57,7 +58,14 @@ from sklearn.utils.validation import check_is_fitted
 
 from ._base import ActionEstimator
 from ._basis import RadialBasis
-from ._optimize import LMResult, StructuredResiduals, minimise, single_threaded_blas
+from ._optimize import (
+    LMResult,
+    StructuredResiduals,
+    minimise,
+    screen_and_refine,
+    screening_subset,
+    single_threaded_blas,
+)
 from ._validation import (
     check_actions,
     check_matrix,
@@ -70,9 +78,6 @@ from .metrics import total_variance
 
 __all__ = ["NullSpaceComponent", "null_space_residuals", "spectral_stages"]
 
-# The starts of step 1's first stage, and of the constraint fit (step 2), are screened on
-# a random subset of at most this many samples.
-SCREEN_SAMPLES = 5_000
 # Each fold's continuation path is fitted on at most this many rows (a random subset of
 # its training blocks) and scored on at most VALIDATION_SAMPLES held-out rows; only the
 # final polish then sees every row. Below these sizes nothing is subsampled.
@@ -95,12 +100,6 @@ def _candidates(value) -> tuple:
             raise ValueError("a sequence of candidate values must not be empty.")
         return tuple(value.tolist() if isinstance(value, np.ndarray) else value)
     return (value,)
-
-
-def _screening_subset(n_samples: int, rng: np.random.Generator) -> NDArray[np.intp]:
-    if n_samples <= SCREEN_SAMPLES:
-        return np.arange(n_samples)
-    return np.sort(rng.choice(n_samples, SCREEN_SAMPLES, replace=False))
 
 
 def null_space_residuals(
@@ -255,17 +254,23 @@ class _Path:
         return self.spectral.to_weights(result.weights)
 
 
+def _rank_options(U) -> dict:
+    """Stopping tests of every fit of eq. (5) on the rows of U."""
+    return {"ftol": 1e-12, "xtol": 1e-12, "cost_floor": 1e-24 * float(np.sum(U**2))}
+
+
+def _rank_problem(Z, U, start, rows):
+    """Eq. (5) in the spectral coordinates Z on ``rows``, from ``start`` (the problem of
+    :func:`~cclearn._optimize.screen_and_refine`)."""
+    Z = Z[rows]
+    return functools.partial(null_space_residuals, features=Z, U=U[rows]), Z, start
+
+
 def _fit_rank(spectral: _Spectral, k: int, U, start, max_iter: int) -> LMResult:
     """Levenberg–Marquardt on eq. (5) in the k leading spectral coordinates."""
     Z = spectral.left[:, :k]
     return minimise(
-        lambda c: null_space_residuals(c, Z, U),
-        Z,
-        start,
-        max_iter=max_iter,
-        ftol=1e-12,
-        xtol=1e-12,
-        cost_floor=1e-24 * float(np.sum(U**2)),
+        lambda c: null_space_residuals(c, Z, U), Z, start, max_iter=max_iter, **_rank_options(U)
     )
 
 
@@ -541,13 +546,15 @@ class NullSpaceComponent(ActionEstimator):
         return features.shape[1] - self.n_basis_ if self.linear_features else 0
 
     def _first_stage(self, features, U, k, rng) -> tuple[NDArray[np.float64], int]:
-        """The coarse fit at rank k on every row, from several starts; returns ũ_ns.
+        """The coarse fit at rank k, from several starts; returns ũ_ns on every row.
 
         The coarse problem has few parameters and few minima, so its starts are screened
-        once for all folds: the regression of U on the k leading directions and
-        ``n_restarts`` smooth random fields (weights at the scale of U).
+        once for all folds, on at most ``SCREEN_SAMPLES`` rows drawn first (the starts
+        are built on them): the regression of U on the k leading directions and
+        ``n_restarts`` smooth random fields (weights at the scale of U). The chosen one
+        (:meth:`_choose`) is refined on the same rows by :func:`screen_and_refine`.
         """
-        rows = _screening_subset(len(U), rng)
+        rows = screening_subset(len(U), rng)
         spectral = _Spectral(features[rows], self._n_linear(features))
         k = min(k, max(spectral.rank(), 1))
         Z, U_rows = spectral.left[:, :k], U[rows]
@@ -556,14 +563,22 @@ class NullSpaceComponent(ActionEstimator):
         for _ in range(int(self.n_restarts)):
             smooth = scale * rng.standard_normal((U.shape[1], features.shape[1]))
             starts.append(spectral.from_weights(smooth, k))
-        screened = [_fit_rank(spectral, k, U_rows, c, self.screen_iter) for c in starts]
-        best = self._choose(screened, Z, U_rows)
-        final = _fit_rank(spectral, k, U_rows, best.weights, 3 * self.max_iter)
-        n_iter = sum(r.n_iter for r in screened) + final.n_iter
-        return features @ spectral.to_weights(final.weights).T, n_iter
+        screened = screen_and_refine(
+            starts,
+            functools.partial(_rank_problem, Z, U_rows),
+            len(U_rows),
+            None,
+            screen_iter=self.screen_iter,
+            refine_iter=3 * self.max_iter,
+            subset_size=None,  # the rows are already a subset
+            choose=functools.partial(self._choose, Z=Z, U=U_rows),
+            **_rank_options(U_rows),
+        )
+        weights = spectral.to_weights(screened.result.weights)
+        return features @ weights.T, screened.n_iter
 
-    def _choose(self, candidates: list[LMResult], Z, U) -> LMResult:
-        """The candidate with the lowest cost per unit of null-space energy.
+    def _choose(self, candidates: list[LMResult], Z, U) -> int:
+        """The index of the candidate with the lowest cost per unit of null-space energy.
 
         As ũ shrinks along directions orthogonal to u, the cost of eq. (5) shrinks too: on
         a coarse stage the raw cost can prefer "almost no null-space motion" to a
@@ -574,8 +589,7 @@ class NullSpaceComponent(ActionEstimator):
         threshold = self.min_energy * float(np.sum(U**2))
         energies = [float(np.sum((Z @ c.weights.T) ** 2)) for c in candidates]
         valid = [i for i, e in enumerate(energies) if e >= threshold] or range(len(candidates))
-        best = min(valid, key=lambda i: candidates[i].cost / max(energies[i], 1e-300))
-        return candidates[best]
+        return min(valid, key=lambda i: candidates[i].cost / max(energies[i], 1e-300))
 
     def _smooth_coordinates(self, X) -> tuple[_Spectral, int]:
         """Spectral coordinates of the fitted basis on (training) states X and the rank

@@ -22,8 +22,9 @@ both.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -33,16 +34,24 @@ from threadpoolctl import threadpool_limits
 
 __all__ = [
     "LMResult",
+    "SCREEN_SAMPLES",
     "STOP_REASONS",
+    "Screened",
     "StructuredResiduals",
     "gauss_newton_system",
+    "lowest_cost",
     "minimise",
+    "screen_and_refine",
+    "screening_subset",
     "single_threaded_blas",
     "summarise_reasons",
 ]
 
 # Rows of the dense Jacobian block formed at once (rows × parameters doubles).
 _BLOCK_ENTRIES = 4_000_000
+#: Starts are screened (:func:`screen_and_refine`) on a random subset of at most this many
+#: rows: step 1's first stage and the state-dependent vectors of step 2.
+SCREEN_SAMPLES = 5_000
 
 
 def single_threaded_blas() -> threadpool_limits:
@@ -301,3 +310,101 @@ def minimise(
     if cost <= cost_floor:
         return LMResult(weights, cost, max_iter, "cost_floor")
     return LMResult(weights, cost, max_iter, "max_iter")
+
+
+def screening_subset(
+    n_rows: int, rng: np.random.Generator, size: int = SCREEN_SAMPLES
+) -> NDArray[np.intp]:
+    """Sorted indices of at most ``size`` rows drawn without replacement (all rows, and no
+    draw, when there are no more than ``size``)."""
+    if n_rows <= size:
+        return np.arange(n_rows)
+    return np.sort(rng.choice(n_rows, size, replace=False))
+
+
+#: A residual problem of one start on some rows: ``problem(start, rows)`` gives the
+#: ``evaluate`` and ``features`` of :func:`minimise` on those rows and the weights to start
+#: the screening from.
+Problem = Callable[[Any, Any], tuple[Callable, NDArray[np.float64], NDArray[np.float64]]]
+
+
+@dataclass
+class Screened:
+    """Outcome of :func:`screen_and_refine`.
+
+    Attributes
+    ----------
+    index : int
+        The chosen start.
+    result : LMResult
+        Its refinement on all rows.
+    n_iter : int
+        Iterations of every screening run and of the refinement.
+    """
+
+    index: int
+    result: LMResult
+    n_iter: int
+
+
+def lowest_cost(results: Sequence[LMResult]) -> int:
+    """The default choice of :func:`screen_and_refine`: the first lowest cost."""
+    return min(range(len(results)), key=lambda i: results[i].cost)
+
+
+def screen_and_refine(
+    starts: Sequence[Any],
+    problem: Problem,
+    n_rows: int,
+    rng: np.random.Generator | None,
+    *,
+    screen_iter: int,
+    refine_iter: int,
+    subset_size: int | None = SCREEN_SAMPLES,
+    choose: Callable[[Sequence[LMResult]], int] = lowest_cost,
+    **options,
+) -> Screened:
+    """Fit every start briefly on a random subset of rows, refine the chosen one on all.
+
+    A nonlinear least-squares fit from several starts is mostly spent in the basins that
+    lose; ``screen_iter`` Levenberg–Marquardt iterations on at most ``subset_size`` rows
+    tell the basins apart, and only the chosen start gets ``refine_iter`` more on every
+    row, from its screened weights.
+
+    Parameters
+    ----------
+    starts : sequence
+        Whatever identifies a start to ``problem`` (weights, or a direction that fixes a
+        frame).
+    problem : callable
+        ``problem(start, rows) -> (evaluate, features, weights)`` (see :func:`minimise`);
+        ``rows`` is an index array or ``slice(None)`` for all rows.
+    n_rows : int
+        Rows of the problem.
+    rng : numpy.random.Generator or None
+        Draws the subset (see :func:`screening_subset`); unused when no subset is drawn.
+    screen_iter, refine_iter : int
+        Iterations of each screening run and of the refinement.
+    subset_size : int or None, default=SCREEN_SAMPLES
+        Rows of the screening subset; None screens on all rows (for a caller whose
+        starts are already built on a subset it drew itself).
+    choose : callable, default=lowest_cost
+        Maps the screening results (in the order of ``starts``) to the chosen index.
+    **options
+        Passed to :func:`minimise` (``cost_floor``, ``ftol``, ``xtol``).
+
+    Returns
+    -------
+    Screened
+    """
+    rows = slice(None) if subset_size is None else screening_subset(n_rows, rng, subset_size)
+    screened = []
+    for start in starts:
+        evaluate, features, weights = problem(start, rows)
+        screened.append(minimise(evaluate, features, weights, max_iter=screen_iter, **options))
+    index = choose(screened)
+    evaluate, features, _ = problem(starts[index], slice(None))
+    refined = minimise(
+        evaluate, features, screened[index].weights, max_iter=refine_iter, **options
+    )
+    return Screened(index, refined, sum(r.n_iter for r in screened) + refined.n_iter)

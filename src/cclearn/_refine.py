@@ -37,6 +37,7 @@ from scipy.optimize import least_squares
 
 from ._directions import selection_rows
 from ._hypersphere import unit_vector, unit_vector_jacobian
+from ._kinds import call_jacobian
 from ._optimize import StructuredResiduals, minimise, single_threaded_blas
 from ._validation import make_rng
 
@@ -165,7 +166,7 @@ def refine_constraint(constraint, X, U, smooth) -> Refinement:
     """
     total = float(np.sum(U**2))
     if constraint.kind == "selection":
-        jacobians = constraint._jacobians(X, constraint.n_action_, constraint.n_task_)
+        jacobians = call_jacobian(constraint.jacobian, X, constraint.n_action_, constraint.n_task_)
         shape = np.shape(constraint.selection_)
 
         def orthonormal(theta):  # Λ with orthonormal rows; their span is what matters

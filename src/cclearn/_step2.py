@@ -1,16 +1,19 @@
-"""Checks shared by the two step-2 estimators, :class:`~cclearn.ConstraintModel` and
-:class:`~cclearn.ClosedFormConstraint`: the parameters they have in common, the call of the
-user's Jacobian function, and the (X, ũ_ns, ũ_ts) they are fitted on."""
+"""What the two step-2 estimators, :class:`~cclearn.ConstraintModel` and
+:class:`~cclearn.ClosedFormConstraint`, share besides their kind objects
+(:mod:`cclearn._kinds`): the checks of their common parameters and of the (X, ũ_ns, ũ_ts)
+they are fitted on, their predictions, and the task variation ũ_ts^⊥ with the warning
+raised when it cannot reveal S."""
 
 from __future__ import annotations
 
 import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from sklearn.utils.validation import check_is_fitted
 
-from ._basis import RadialBasis
+from ._kinds import ConstraintKind, make_kind
 from ._linalg import null_space_projection
 from ._optimize import single_threaded_blas
 from ._validation import (
@@ -20,7 +23,6 @@ from ._validation import (
     check_nonnegative_float,
     check_positive_int,
     check_same_rows,
-    check_stack,
 )
 
 __all__ = [
@@ -28,7 +30,6 @@ __all__ = [
     "NO_TASK_VARIATION",
     "ConstraintPredictions",
     "IdentifiabilityWarning",
-    "call_jacobian",
     "check_common_params",
     "check_components",
     "task_variation",
@@ -69,20 +70,6 @@ def check_common_params(estimator, kinds: Sequence[str]) -> None:
             f"jacobian is used only with kind='selection'; got kind={estimator.kind!r}. "
             "Drop the jacobian or choose kind='selection'."
         )
-
-
-def call_jacobian(
-    jacobian: Callable[[NDArray[np.float64]], ArrayLike],
-    X: NDArray[np.float64],
-    n_action: int,
-    n_task: int | None,
-) -> NDArray[np.float64]:
-    """J(X) of shape (n, n_task, n_action), checked; the callable gets a copy of X."""
-    try:
-        raw = jacobian(X.copy())
-    except Exception as exc:  # the user's callable: report what it raised
-        raise ValueError(f"jacobian(X) raised {type(exc).__name__}: {exc}") from exc
-    return check_stack(raw, "jacobian(X)", (X.shape[0], n_task, n_action))
 
 
 def check_components(
@@ -130,8 +117,8 @@ class ConstraintPredictions:
     """``predict_constraint`` and ``predict_projection`` of a fitted step-2 estimator.
 
     The estimator provides ``_rows(X)``, orthonormal constraint rows at each state of shape
-    (n, S, n_action) (checking that it is fitted and that X is valid), and, for
-    ``kind="selection"``, ``selection_`` (Λ) and ``_jacobians``.
+    (n, S, n_action) (checking that it is fitted and that X is valid); its kind object
+    gives Ã(x) itself (:meth:`~cclearn._kinds.ConstraintKind.constraint_matrix`).
     """
 
     def predict_constraint(self, X: ArrayLike) -> NDArray[np.float64]:
@@ -147,13 +134,8 @@ class ConstraintPredictions:
             Orthonormal rows for the ``state_*`` kinds; Λ J(x) for ``"selection"``.
             Ã is defined only up to its row space: compare projections, not raw rows.
         """
-        if getattr(self, "kind", None) == "selection" and hasattr(self, "n_constraints_"):
-            X = check_matrix(X, "X", n_columns=self.n_features_in_)
-            if self.n_constraints_ == 0:
-                return np.zeros((X.shape[0], 0, self.n_action_))
-            jacobians = self._jacobians(X, self.n_action_, self.n_task_)
-            return np.einsum("st,ntq->nsq", self.selection_, jacobians)
-        return self._rows(X)
+        check_is_fitted(self, "n_constraints_")
+        return make_kind(self).constraint_matrix(self, X)
 
     def predict_projection(self, X: ArrayLike) -> NDArray[np.float64]:
         """Predict the null-space projection Ñ(x) = I − Ã⁺Ã.
@@ -180,29 +162,21 @@ class IdentifiabilityWarning(UserWarning):
 NO_TASK_VARIATION = 5e-4
 
 
-def varying_task_part(estimator, X, U_ts, features, rng) -> NDArray[np.float64] | None:
+def varying_task_part(
+    kind: ConstraintKind, X, U_ts, features, rng
+) -> NDArray[np.float64] | None:
     """ũ_ts^⊥ for a step-2 estimator's task terms (both estimators' one copy of the rule).
 
-    ``U_ts`` itself for ``kind="selection"`` (Λ J(x) is not a smooth field to split in) and
-    None without U_ts. The smooth functions are the estimator's own features for
-    ``"state_dependent"`` and, for the constant kind, ``n_basis`` RBFs fitted here with a
-    child of ``rng`` (so that the rest of the fit draws the same numbers as without them).
+    ũ_ts less its projection onto the kind's smooth functions of x
+    (:meth:`~cclearn._kinds.ConstraintKind.smooth_features`); ``U_ts`` itself for a kind
+    without them (``"selection"``: Λ J(x) is not a smooth field to split in), and None
+    without U_ts.
     """
-    if U_ts is None or estimator.kind == "selection":
+    if U_ts is None:
+        return None
+    smooth = kind.smooth_features(X, features, rng)
+    if smooth is None:
         return U_ts
-    if estimator.kind == "state_dependent":
-        smooth = features
-    else:
-        try:
-            child = rng.spawn(1)[0]
-        except (AttributeError, TypeError, ValueError):  # a generator without a seed sequence
-            child = np.random.default_rng(0)
-        basis = RadialBasis(
-            min(estimator.n_basis, X.shape[0]),
-            width_scale=estimator.width_scale,
-            linear_features=estimator.linear_features,
-        )
-        smooth = basis.fit(X, child).transform(X)
     with single_threaded_blas():
         return task_variation(smooth, U_ts)
 
