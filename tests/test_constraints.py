@@ -17,16 +17,10 @@ def _assert_projection(N, rank):
 
 
 CONSTANT_CASES = [(q, s) for q in range(2, 7) for s in range(q)]
-# Known limitation: with six action dimensions and five state-dependent constraints the
-# greedy one-vector-at-a-time fit stops at NPOE ~1e-2 (the last vectors must follow a
-# complement that a smooth angle field represents only roughly).
-VARYING_CASES = [
-    (q, s)
-    if (q, s) != (6, 5)
-    else pytest.param(q, s, marks=pytest.mark.xfail(reason="greedy fit, see comment"))
-    for q in range(2, 7)
-    for s in range(q)
-]
+# (6, 5) was an xfail ("greedy fit stops at NPOE ~1e-2"); measured on this code it passes
+# deterministically (S = 5, NPOE 7.0e-11, the same digits with 1 and 2 BLAS/OpenMP threads
+# and any PYTHONHASHSEED: every fit runs single-threaded), so it is a normal case now.
+VARYING_CASES = [(q, s) for q in range(2, 7) for s in range(q)]
 
 
 @pytest.mark.filterwarnings("ignore::cclearn.IdentifiabilityWarning")  # S = 0 cases warn

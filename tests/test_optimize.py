@@ -145,3 +145,80 @@ def test_step1_reaches_minpack_costs_from_the_same_starts():
     ratios = np.array(ratios)
     assert np.median(ratios) <= 1.0
     assert np.mean(ratios <= 1.01) >= 2 / 3
+
+
+def _two_basin_problem(seed=5, n=400):
+    """y = sin(a x) + b + noise on x ∈ [0, 3], weights (a, b): a local minimum near a = 0.9
+    and the global one near the true a = 3."""
+    rng = np.random.default_rng(seed)
+    x = rng.uniform(0.0, 3.0, n)
+    y = np.sin(3.0 * x) + 0.2 + 0.05 * rng.standard_normal(n)
+
+    def problem(start, rows):
+        xs, ys = x[rows], y[rows]
+
+        def evaluate(weights):
+            a, b = weights[:, 0]
+            g = np.stack([xs * np.cos(a * xs), np.ones_like(xs)], axis=1)[:, None, :]
+            return StructuredResiduals((np.sin(a * xs) + b - ys)[:, None], g)
+
+        return evaluate, np.ones((len(xs), 1)), np.array(start, dtype=float).reshape(2, 1)
+
+    return problem, x, y
+
+
+def test_screen_and_refine_picks_the_better_basin_and_matches_least_squares():
+    from cclearn._optimize import screen_and_refine
+
+    problem, x, y = _two_basin_problem()
+    starts = [(0.8, 0.0), (2.7, 0.0), (-0.5, 0.0)]
+    screened = screen_and_refine(
+        starts, problem, len(x), np.random.default_rng(0), screen_iter=5, refine_iter=50,
+        subset_size=100,
+    )
+    assert screened.index == 1
+    assert_allclose(screened.result.weights[:, 0], [3.0, 0.2], atol=0.05)
+    # the refinement, from the screened weights, is at least as good as MINPACK's fit on
+    # all rows from the same chosen start
+    reference = least_squares(
+        lambda w: np.sin(w[0] * x) + w[1] - y, np.array(starts[1]), method="lm"
+    )
+    assert screened.result.cost <= 2 * reference.cost * (1 + 1e-9)
+    # every start alone: the chosen basin is the best one
+    costs = [
+        minimise(*problem(start, slice(None)), max_iter=100).cost for start in starts
+    ]
+    assert screened.result.cost <= min(costs) * (1 + 1e-9)
+    assert min(costs[0], costs[2]) > 2 * costs[1]
+
+
+def test_screen_and_refine_counts_iterations_and_honours_the_choice():
+    from cclearn._optimize import screen_and_refine
+
+    problem, x, _ = _two_basin_problem(n=60)
+    seen = []
+
+    def first(results):
+        seen.extend(results)
+        return 0
+
+    screened = screen_and_refine(
+        [(0.8, 0.0), (2.7, 0.0)], problem, len(x), None, screen_iter=3, refine_iter=4,
+        subset_size=None, choose=first,
+    )
+    assert screened.index == 0 and len(seen) == 2
+    assert all(r.n_iter <= 3 for r in seen)
+    assert screened.n_iter == sum(r.n_iter for r in seen) + screened.result.n_iter
+    assert screened.result.n_iter <= 4
+
+
+def test_screening_subset_draws_only_when_needed():
+    from cclearn._optimize import screening_subset
+
+    rng = np.random.default_rng(1)
+    assert_allclose(screening_subset(50, rng, 50), np.arange(50))
+    # nothing was drawn: the generator continues like a fresh one
+    assert rng.integers(1 << 30) == np.random.default_rng(1).integers(1 << 30)
+    rows = screening_subset(1000, np.random.default_rng(2), 100)
+    assert len(rows) == 100 and len(np.unique(rows)) == 100
+    assert np.all(np.diff(rows) > 0) and rows.max() < 1000

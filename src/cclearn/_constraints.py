@@ -6,23 +6,28 @@ Notation (paper → code)
 x_n                 ``X[n]``                 state
 ũ_ns,n, ũ_ts,n      ``U_ns[n]``, ``U_ts[n]`` null-space / task-space parts of u_n
 α̂_s(x)              row s of ``predict_constraint`` (kinds ``state_*``)
-θ_s(x) = W_s β(x)   ``weights_[s]``          angles of α̂_s (eq. ``alpha-representation``)
-Λ, J(x)             ``selection_``, ``jacobian(X)``   Ã(x) = Λ J(x) (eq. ``learn-lambda``)
+θ_s(x) = W_s β(x)   ``weights_[s]``          angles of α̂_s (eq. (11) ``alpha-representation``)
+Λ, J(x)             ``selection_``, ``jacobian(X)``   Ã(x) = Λ J(x) (eq. (10) ``learn-lambda``)
 Ñ(x) = I − Ã⁺Ã      ``predict_projection``
 S                   ``n_constraints_``
 
 Algorithm 1: vectors are fitted one at a time, each orthogonal to those before it, by
-Levenberg–Marquardt on the chosen objective (eq. ``learn-n-uns`` by default, as in the
-paper); the s-th vector is kept only if it lowers eq. ``learn-n-with-tasks`` by more than
+Levenberg–Marquardt on the chosen objective (eq. (7) ``learn-n-uns`` by default, as in the
+paper); the s-th vector is kept only if it lowers eq. (9) ``learn-n-with-tasks`` by more than
 ``tol`` × Σ‖ũ_ts^⊥‖², where ũ_ts^⊥ = ũ_ts − Π_β ũ_ts is the part of ũ_ts that is not a
 function of the state (it varies between demonstrations through the same states) and
 replaces ũ_ts in the task terms. Only that part tells a constraint from null-space motion:
-with two or more free directions eq. ``learn-uns`` is solved exactly by every
+with two or more free directions eq. (5) ``learn-uns`` is solved exactly by every
 ũ = P(x) u_ns (P a projection onto part of the null space), and the smooth rest of u_ns
 then sits in ũ_ts, where on raw ũ_ts it made the paper's rule add spurious vectors. Kind
 ``"selection"``, data without ũ_ts (b = 0) and the one-term rank objectives keep the rule
 "grows by at most ``tol`` × Σ‖ũ_ns‖² + Σ‖ũ_ts‖²". When the varying part is negligible an
 :class:`~cclearn.IdentifiabilityWarning` names the reason.
+
+Code map: ``ConstraintModel._algorithm_1`` is the loop of Algorithm 1 (its docstring maps
+its lines to the paper's); ``_VectorFit`` fits one vector; ``_RankRule`` keeps or stops;
+what differs between the kinds (features, starts, unit-vector construction, number of
+angles, Jacobian) is the kind object of :mod:`cclearn._kinds`.
 """
 
 from __future__ import annotations
@@ -222,14 +227,14 @@ class ConstraintModel(ConstraintPredictions, ActionEstimator):
         ``"state_independent"``: a constant Ã with orthonormal rows.
         ``"state_dependent"``: rows α̂_s(x) with angles θ_s(x) = W_s β(x) (paper §3.4).
         ``"selection"``: Ã(x) = Λ J(x) for the given ``jacobian``, Λ with orthonormal rows
-        in task space (paper eq. ``learn-lambda``).
+        in task space (paper eq. (10) ``learn-lambda``).
     n_basis : int, default=16
         Radial basis functions for ``"state_dependent"`` (ignored otherwise).
     objective : {"ns", "ts", "combined"}, default="ns"
-        Objective used to fit each vector: eq. ``learn-n-uns`` (the paper's choice in
-        Algorithm 1), eq. ``learn-n-uts``, or their sum eq. ``learn-n-with-tasks``.
+        Objective used to fit each vector: eq. (7) ``learn-n-uns`` (the paper's choice in
+        Algorithm 1), eq. (8) ``learn-n-uts``, or their sum eq. (9) ``learn-n-with-tasks``.
     rank_objective : {"ns", "ts", "combined"}, default="combined"
-        Objective whose increase stops Algorithm 1 (the paper's: eq. ``learn-n-with-tasks``).
+        Objective whose increase stops Algorithm 1 (the paper's: eq. (9) ``learn-n-with-tasks``).
         ``"ns"`` alone tends to stop too early and ``"ts"`` alone never stops; both are
         offered to show why (paper Fig. 4), not for use.
     n_constraints : int or None, default=None
@@ -266,7 +271,7 @@ class ConstraintModel(ConstraintPredictions, ActionEstimator):
         Fixed rotations R_s (vector s is normalise(N_prev R_s â(θ_s(x))), d = n_action),
         or for ``"selection"`` the bases of the free task-space directions (d = n_task,
         padded with zeros). Each fit starts at angles (π/2, …), a quarter turn away from
-        every singularity of eq. ``alpha-representation``.
+        every singularity of eq. (11) ``alpha-representation``.
     selection_ : ndarray of shape (S, n_task)
         Λ, for ``kind="selection"`` only.
     rank_trace_ : dict of str to ndarray of shape (n_tried + 1,)
@@ -413,9 +418,10 @@ class ConstraintModel(ConstraintPredictions, ActionEstimator):
         8: return Ã                                             ``kept``
         ======================================================  ===========================
 
-        Eq. (7) is the default ``objective``; the rank objective (eq. (9) by default) is
-        ``U_ts`` as the task variation ũ_ts^⊥ (see the module notes). With a fixed
-        ``n_constraints`` every vector tried is kept.
+        Each vector is fitted on ``objective`` (eq. (7) by default, as in the paper) and
+        kept by ``rule`` on the rank objective (eq. (9) by default), with its tolerance
+        (:class:`_RankRule`); ``U_ts`` here is the task variation ũ_ts^⊥ of the module
+        notes. With a fixed ``n_constraints`` every vector tried is kept.
 
         Returns
         -------
