@@ -273,25 +273,12 @@ class ClosedFormConstraint(ConstraintPredictions, ActionEstimator):
         with single_threaded_blas():
             rows = self._nested_rows(kind, regressors, s_max)
         trace = _objective_trace(rows, U_ns, variation)
-        scale = energy_ns + energy_ts
+        n_constraints, scale = self._choose_rank(kind, trace, variation, energy_ns, energy_ts)
         self.identifiability_ = None
-        if self.n_constraints is not None:
-            n_constraints = int(self.n_constraints)
-        elif U_ts is not None and not kind.splits_task_part:
-            combined = trace["combined"]
-            n_constraints = int(np.flatnonzero(combined <= combined.min() + _TIE * scale)[0])
-        elif U_ts is not None:
-            # a row is kept while it lowers eq. learn-n-with-tasks by more than tol times
-            # the task variation Σ‖ũ_ts^⊥‖² (ConstraintModel's rule)
-            scale = float(np.sum(variation**2))
-            falls = np.diff(trace["combined"]) < -self.tol * scale - _TIE * (energy_ns + energy_ts)
-            n_constraints = int(np.argmin(falls)) if not falls.all() else len(falls)
+        if self.n_constraints is None and U_ts is not None and kind.splits_task_part:
             self.identifiability_ = warn_if_unidentifiable(
                 U_ns + U_ts, scale, rows[:, 0] if rows.shape[1] else None, float(self.tol)
             )
-        else:
-            growth = np.diff(trace["ns"]) > self.tol * energy_ns
-            n_constraints = int(np.argmax(growth)) if growth.any() else s_max
         self.n_constraints_ = n_constraints
         selection = orthonormal_rows(components[:n_constraints, 0, :])
         for name, value in kind.fitted_attributes(selection).items():
@@ -300,6 +287,28 @@ class ClosedFormConstraint(ConstraintPredictions, ActionEstimator):
         self.rank_scale_ = scale
         self.n_iter_, self.stop_reason_ = 0, "closed_form"
         return self
+
+    def _choose_rank(self, kind, trace, U_ts, energy_ns, energy_ts) -> tuple[int, float]:
+        """S from the objectives of the nested rows (see the module notes), and the unit of
+        ``tol`` used (``rank_scale_``).
+
+        ``U_ts`` is the task variation ũ_ts^⊥ (raw ũ_ts for a kind that does not split
+        it), None without a task part; ``trace`` holds S' = 0 … S_max.
+        """
+        scale = energy_ns + energy_ts
+        if self.n_constraints is not None:
+            return int(self.n_constraints), scale
+        if U_ts is not None and not kind.splits_task_part:
+            combined = trace["combined"]
+            return int(np.flatnonzero(combined <= combined.min() + _TIE * scale)[0]), scale
+        if U_ts is not None:
+            # a row is kept while it lowers eq. (9) learn-n-with-tasks by more than tol
+            # times the task variation Σ‖ũ_ts^⊥‖² (ConstraintModel's rule)
+            variation = float(np.sum(U_ts**2))
+            falls = np.diff(trace["combined"]) < -self.tol * variation - _TIE * scale
+            return (int(np.argmin(falls)) if not falls.all() else len(falls)), variation
+        growth = np.diff(trace["ns"]) > self.tol * energy_ns
+        return (int(np.argmax(growth)) if growth.any() else len(growth)), scale
 
     def _candidates(self, kind: ConstraintKind, regressors, U_ns, U_ts, energy_ns, shape):
         """Candidate rows (K, *shape) best first, their weights (K,) and the spectrum."""

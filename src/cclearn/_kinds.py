@@ -12,15 +12,15 @@ unit vectors live in   action space (Q)           action space (Q)            ta
 vector s               N_prev R â(θ)              N_prev R â(W β(x))          λ J(x), λ = B â(θ)
 angles per vector      Q − 1                      Q − 1                       n_task − s
 starts of vector s     principal dirs of eq. (9)  principal dirs of the fit   free task directions
-searched by            fit all, best by eq. (9)   screen on a subset, refine  fit all, best cost
+searched by            all fitted, best by (9)*   screen on a subset, refine  all fitted, best cost
 smooth part of ũ_ts    n_basis RBFs of its own    the fit's β(x)              (not split)
 closed-form Φ(x)       I                          β(x) ⊗ I                    J(x)
 =====================  =========================  ==========================  =================
 
-(eq. (9) is ``learn-n-with-tasks``, eq. (10) ``learn-lambda``, eq. (11)
-``alpha-representation`` of the paper; R is the fixed rotation of
-:func:`~cclearn._directions.chart_towards`, N_prev the projection away from the vectors
-fitted before, B a basis of the task directions left by the earlier rows of Λ.)
+(* with a task part; else by the fitted objective. Eq. (9) is ``learn-n-with-tasks``,
+eq. (10) ``learn-lambda``, eq. (11) ``alpha-representation`` of the paper; R is the fixed
+rotation of :func:`~cclearn._directions.chart_towards`, N_prev the projection away from
+the vectors fitted before, B a basis of the task directions left by the earlier rows of Λ.)
 
 A kind object is built from the estimator's parameters by :func:`make_kind`, each time it
 is needed (it holds no fitted state, so a loaded model needs nothing more than its
