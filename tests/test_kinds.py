@@ -137,8 +137,9 @@ def test_the_start_weights_point_along_the_start_direction(kind):
     if isinstance(kind, Selection):
         assert_allclose(row, unit_start, atol=1e-12)
     else:
-        assert_allclose(direction.alpha, np.broadcast_to(unit_start, direction.alpha.shape),
-                        atol=1e-12)
+        assert_allclose(
+            direction.alpha, np.broadcast_to(unit_start, direction.alpha.shape), atol=1e-12
+        )
 
 
 def test_charted_starts_are_principal_directions_then_random():
@@ -202,8 +203,11 @@ def test_closed_form_nested_rows_are_orthonormal_and_nested(kind):
     weights = np.array([1.0, 0.5, 0.25])
     rows = kind.nested_rows(regressors, components, weights, 2)
     assert rows.shape == (N_SAMPLES, 2, N_ACTION)
-    assert_allclose(np.einsum("nsq,ntq->nst", rows, rows),
-                    np.broadcast_to(np.eye(2), (N_SAMPLES, 2, 2)), atol=1e-12)
+    assert_allclose(
+        np.einsum("nsq,ntq->nst", rows, rows),
+        np.broadcast_to(np.eye(2), (N_SAMPLES, 2, 2)),
+        atol=1e-12,
+    )
     first = kind.nested_rows(regressors, components, weights, 1)
     assert_allclose(np.abs(np.einsum("nq,nq->n", first[:, 0], rows[:, 0])), 1.0, atol=1e-10)
 

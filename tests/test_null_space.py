@@ -1,4 +1,4 @@
-"""Step 1: the null-space component (eq. learn-uns) and its traps."""
+"""Step 1: the null-space component (eq. (5) learn-uns) and its traps."""
 
 import numpy as np
 import pytest
@@ -25,7 +25,7 @@ def test_residual_is_the_norm_of_eq_learn_uns():
 
 
 def test_trivial_solution_u_itself_has_zero_cost():
-    """Pins the trap of eq. learn-uns: ũ = u explains everything as null-space motion."""
+    """Pins the trap of eq. (5) learn-uns: ũ = u explains everything as null-space motion."""
     rng = np.random.default_rng(1)
     U = rng.standard_normal((15, 2))
     cost = np.sum(null_space_residuals(U.T, np.eye(15), U).residuals ** 2)

@@ -173,7 +173,12 @@ def test_screen_and_refine_picks_the_better_basin_and_matches_least_squares():
     problem, x, y = _two_basin_problem()
     starts = [(0.8, 0.0), (2.7, 0.0), (-0.5, 0.0)]
     screened = screen_and_refine(
-        starts, problem, len(x), np.random.default_rng(0), screen_iter=5, refine_iter=50,
+        starts,
+        problem,
+        len(x),
+        np.random.default_rng(0),
+        screen_iter=5,
+        refine_iter=50,
         subset_size=100,
     )
     assert screened.index == 1
@@ -185,9 +190,7 @@ def test_screen_and_refine_picks_the_better_basin_and_matches_least_squares():
     )
     assert screened.result.cost <= 2 * reference.cost * (1 + 1e-9)
     # every start alone: the chosen basin is the best one
-    costs = [
-        minimise(*problem(start, slice(None)), max_iter=100).cost for start in starts
-    ]
+    costs = [minimise(*problem(start, slice(None)), max_iter=100).cost for start in starts]
     assert screened.result.cost <= min(costs) * (1 + 1e-9)
     assert min(costs[0], costs[2]) > 2 * costs[1]
 
@@ -203,8 +206,14 @@ def test_screen_and_refine_counts_iterations_and_honours_the_choice():
         return 0
 
     screened = screen_and_refine(
-        [(0.8, 0.0), (2.7, 0.0)], problem, len(x), None, screen_iter=3, refine_iter=4,
-        subset_size=None, choose=first,
+        [(0.8, 0.0), (2.7, 0.0)],
+        problem,
+        len(x),
+        None,
+        screen_iter=3,
+        refine_iter=4,
+        subset_size=None,
+        choose=first,
     )
     assert screened.index == 0 and len(seen) == 2
     assert all(r.n_iter <= 3 for r in seen)

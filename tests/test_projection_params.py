@@ -84,9 +84,7 @@ def test_given_default_steps_fit_exactly_as_the_documented_arguments(toy):
 
 def test_given_closed_form_step_chooses_the_method(toy):
     documented = ProjectionLearner(**SMALL, method="closed_form", random_state=0)
-    given = ProjectionLearner(
-        **SMALL, constraint=ClosedFormConstraint(n_basis=6), random_state=0
-    )
+    given = ProjectionLearner(**SMALL, constraint=ClosedFormConstraint(n_basis=6), random_state=0)
     documented.fit(toy.X, toy.U)
     given.fit(toy.X, toy.U)
     assert isinstance(given.constraint_, ClosedFormConstraint)
@@ -167,9 +165,7 @@ def test_nested_parameter_of_a_step_left_to_the_arguments_says_what_to_do():
         (dict(constraint="iterative"), "constraint must be"),
     ],
 )
-def test_an_argument_and_a_given_step_setting_the_same_thing_is_refused(
-    toy, arguments, message
-):
+def test_an_argument_and_a_given_step_setting_the_same_thing_is_refused(toy, arguments, message):
     with pytest.raises(ValueError, match=message):
         ProjectionLearner(**arguments).fit(toy.X, toy.U)
 

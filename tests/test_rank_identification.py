@@ -117,7 +117,7 @@ def test_same_seed_same_projection_whatever_the_thread_count():
 # ------------------------------------------------------------- identifiable: S right
 def _shrunk(data, keep, rng):
     """ũ_ns = P(x) u_ns, P the projection onto ``keep`` directions of the null space: with
-    two or more free directions an exact, smooth zero of eq. learn-uns besides u_ns (the
+    two or more free directions an exact, smooth zero of eq. (5) learn-uns besides u_ns (the
     step-1 solutions that made S come out too large); ũ_ts = u − ũ_ns."""
     directions = np.einsum("nqr,rk->nqk", data.N, rng.standard_normal((data.U.shape[1], keep)))
     frame, _ = np.linalg.qr(directions)
@@ -129,7 +129,7 @@ def _shrunk(data, keep, rng):
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_rank_rule_sees_through_a_shrunk_null_space_component(n_action, n_constraints, seed):
     """The smooth null-space motion that ũ_ns misses sits in ũ_ts; it lowers eq.
-    learn-n-with-tasks on raw ũ_ts (the old rule then found S = n_action − 1 here) but not
+    (9) learn-n-with-tasks on raw ũ_ts (the old rule then found S = n_action − 1 here) but not
     on the part that varies between demonstrations."""
     data = make_point_on_surface(30, n_action, n_constraints=n_constraints, random_state=seed)
     U_ns, U_ts = _shrunk(data, 1, np.random.default_rng(seed))
@@ -162,3 +162,21 @@ def test_projection_learner_finds_the_number_of_constraints(
         warnings.simplefilter("error", IdentifiabilityWarning)
         model = _fit(data, kind, n_basis=n_basis)
     assert model.n_constraints_ == n_constraints
+
+
+_ARM_THREAD_SCRIPT = """
+import sys
+from cclearn import ProjectionLearner
+from cclearn.systems import make_arm
+data = make_arm("xtheta", 50, random_state=0)
+model = ProjectionLearner("state_dependent", 100, random_state=0).fit(data.X, data.U)
+sys.stdout.write(model.predict_projection(data.X).tobytes().hex())
+"""
+
+
+def test_paper_sized_arm_fit_does_not_depend_on_the_thread_count():
+    """The arm of Table 2 at full size (2,500 rows, 100 RBFs), refinement included: its
+    SVD ran multi-threaded before and the published 2-thread results differed from
+    1-thread ones (the small problem above did not show it)."""
+    outputs = outputs_by_thread_count(_ARM_THREAD_SCRIPT)
+    assert outputs[0] == outputs[1]

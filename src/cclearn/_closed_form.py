@@ -37,7 +37,7 @@ M_ns w = μ (D + δ I) w with the smallest μ; a row is a candidate while its sh
 μ n / Σ‖ũ_ns‖² of the null-space energy is at most ``tol`` (weight ω = 1 − share / tol).
 
 *With a task part* (``U_ts`` given, A ũ_ts ≠ 0 while A ũ_ns = 0) the task term decides
-which rows are constraints: a row w lowers the paper's eq. ``learn-n-with-tasks`` on the
+which rows are constraints: a row w lowers the paper's eq. (9) ``learn-n-with-tasks`` on the
 data it touches exactly when its task-space energy exceeds its null-space energy, i.e.
 when the task-energy fraction λ(w) = wᵀM_ts w / wᵀ(M_ns + M_ts) w exceeds ½; candidates
 get the weight ω = 2λ − 1, the net decrease per unit of energy.
@@ -46,7 +46,7 @@ get the weight ω = 2λ − 1, the net decrease per unit of energy.
   the stationary eigenproblem above, ordered by μ, and the fraction only filters them.
   They are therefore not pulled towards ũ_ts, which for a learnt ũ_ns carries all of
   step 1's error (ũ_ts = u − ũ_ns); for ``"state_independent"`` the first row is exactly
-  the minimiser of eq. ``learn-n-uns`` that Algorithm 1 fits first.
+  the minimiser of eq. (7) ``learn-n-uns`` that Algorithm 1 fits first.
 * ``"state_dependent"``: the stationary eigenproblem has hundreds of near-null rows here
   (every scalar field times a true row, plus rows the data barely excite), so the rows
   are instead the stationary points of λ itself, M_ts w = λ (M_ns + M_ts + δ I) w, largest
@@ -68,10 +68,10 @@ value. For the constant kinds the candidates themselves, best first, are orthono
 Either way this gives nested orthonormal bases V_1(x) ⊂ V_2(x) ⊂ …, and S is chosen on the
 training data from the paper's objectives evaluated exactly for every S':
 
-* with ``U_ts``: S is the smallest minimiser of eq. ``learn-n-with-tasks``,
+* with ``U_ts``: S is the smallest minimiser of eq. (9) ``learn-n-with-tasks``,
   E(S') = Σ ‖V_{S'} ũ_ns‖² + ‖ũ_ts‖² − ‖V_{S'} ũ_ts‖² — no tolerance is needed, since
   the extra or missing row each cost energy (paper §3.3);
-* without: eq. ``learn-n-uns`` alone cannot penalise a missing row (paper §3.3.1), so rows
+* without: eq. (7) ``learn-n-uns`` alone cannot penalise a missing row (paper §3.3.1), so rows
   are added while each raises it by at most ``tol`` × Σ‖ũ_ns‖² (the largest S consistent
   with the data, the paper's "lowest rank of Ñ" heuristic).
 
@@ -88,7 +88,6 @@ from numpy.typing import ArrayLike, NDArray
 from sklearn.utils.validation import check_is_fitted
 
 from ._base import ActionEstimator
-from ._basis import RadialBasis
 from ._directions import orthonormal_rows
 from ._kinds import ConstraintKind, make_kind
 from ._optimize import single_threaded_blas
@@ -127,7 +126,7 @@ class ClosedFormConstraint(ConstraintPredictions, ActionEstimator):
     ----------
     kind : {"state_dependent", "state_independent", "selection"}, default="state_dependent"
         Regressors Φ(x): RBF expansions β(x) ⊗ I, the identity (constant Ã), or the
-        Jacobian J(x) (Ã = Λ J(x), paper eq. ``learn-lambda``).
+        Jacobian J(x) (Ã = Λ J(x), paper eq. (10) ``learn-lambda``).
     n_basis : int, default=16
         Radial basis functions for ``"state_dependent"`` (ignored otherwise).
     n_constraints : int or None, default=None
@@ -135,7 +134,7 @@ class ClosedFormConstraint(ConstraintPredictions, ActionEstimator):
     tol : float, default=1e-2
         Used only without ``U_ts``: a candidate row may carry at most ``tol`` of the
         null-space energy Σ‖ũ_ns‖², and S grows while each added row raises eq.
-        ``learn-n-uns`` by at most ``tol`` × Σ‖ũ_ns‖². Set it above the share of noise
+        (7) ``learn-n-uns`` by at most ``tol`` × Σ‖ũ_ns‖². Set it above the share of noise
         energy along one direction. With ``U_ts`` the choice needs no tolerance.
     ridge : float, default=1e-10
         δ, as a fraction of the mean eigenvalue of the normalising matrix; keeps the
@@ -384,6 +383,7 @@ class ClosedFormConstraint(ConstraintPredictions, ActionEstimator):
     def _persist_state(self, prefix: str, arrays: dict) -> dict:
         """Arrays into ``arrays`` (keys under ``prefix``); the JSON-able rest returned."""
         from ._basis_state import basis_state  # here, so that saving stays in one block
+
         arrays[prefix + "components"] = self.components_
         arrays[prefix + "component_weights"] = self.component_weights_
         arrays[prefix + "spectrum"] = self.spectrum_
@@ -406,6 +406,7 @@ class ClosedFormConstraint(ConstraintPredictions, ActionEstimator):
     def _restore_state(self, meta: dict, prefix: str, arrays: dict, jacobian) -> None:
         """Set the arrays saved by :meth:`_persist_state` back (scalars are already set)."""
         from ._basis_state import basis_from_state
+
         self.components_ = arrays[prefix + "components"]
         self.component_weights_ = arrays[prefix + "component_weights"]
         self.n_iter_, self.stop_reason_ = 0, "closed_form"
@@ -419,7 +420,7 @@ class ClosedFormConstraint(ConstraintPredictions, ActionEstimator):
 
 
 def _objective_trace(rows, U_ns, U_ts) -> dict[str, NDArray[np.float64]]:
-    """Eqs. ``learn-n-uns``, ``learn-n-uts`` and their sum for S' = 0 … S_max nested rows.
+    """Eqs. (7) ``learn-n-uns``, (8) ``learn-n-uts`` and their sum for S' = 0 … S_max nested rows.
 
     With orthonormal rows ‖ũ − Ñũ‖² = ‖V ũ‖², so every S' follows from one cumulative sum.
     """

@@ -484,6 +484,7 @@ class ConstraintModel(ConstraintPredictions, ActionEstimator):
     def _persist_state(self, prefix: str, arrays: dict) -> dict:
         """Arrays into ``arrays`` (keys under ``prefix``); the JSON-able rest returned."""
         from ._basis_state import basis_state  # here, so that saving stays in one block
+
         arrays[prefix + "weights"] = self.weights_
         arrays[prefix + "frames"] = self.frames_
         if self.kind == "selection":
@@ -508,6 +509,7 @@ class ConstraintModel(ConstraintPredictions, ActionEstimator):
     def _restore_state(self, meta: dict, prefix: str, arrays: dict, jacobian) -> None:
         """Set the arrays saved by :meth:`_persist_state` back (scalars are already set)."""
         from ._basis_state import basis_from_state
+
         self.weights_ = arrays[prefix + "weights"]
         self.frames_ = arrays[prefix + "frames"]
         if self.kind == "selection":

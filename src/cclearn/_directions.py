@@ -6,7 +6,7 @@ free at x_n,
 
     α_n = B_n â(θ_n),      θ_n = Θ f_n,
 
-with â the unit vector of eq. ``alpha-representation`` in k dimensions and the angles
+with â the unit vector of eq. (11) ``alpha-representation`` in k dimensions and the angles
 linear in a feature vector f_n (a one for constant vectors, β(x_n) for state-dependent
 ones). For a selection-matrix row the same construction runs in task space (the free
 directions left by earlier rows of Λ), and the action-space vector is the new row of

@@ -17,7 +17,7 @@ smooth part of ũ_ts    n_basis RBFs of its own    the fit's β(x)              
 closed-form Φ(x)       I                          β(x) ⊗ I                    J(x)
 =====================  =========================  ==========================  =================
 
-(* with a task part; else by the fitted objective. Eq. (9) is ``learn-n-with-tasks``,
+(* with a task part; else by the fitted objective. Eq. (9) is (9) ``learn-n-with-tasks``,
 eq. (10) ``learn-lambda``, eq. (11) ``alpha-representation`` of the paper; R is the fixed
 rotation of :func:`~cclearn._directions.chart_towards`, N_prev the projection away from
 the vectors fitted before, B a basis of the task directions left by the earlier rows of Λ.)

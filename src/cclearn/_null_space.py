@@ -666,6 +666,7 @@ class NullSpaceComponent(ActionEstimator):
     def _persist_state(self, prefix: str, arrays: dict) -> dict:
         """Arrays into ``arrays`` (keys under ``prefix``); the JSON-able rest returned."""
         from ._basis_state import basis_state  # here, so that saving stays in one block
+
         arrays[prefix + "weights"] = self.weights_
         basis = basis_state(self.basis_, prefix + "basis/", arrays)
         arrays[prefix + "ranks"] = self.ranks_
@@ -690,6 +691,7 @@ class NullSpaceComponent(ActionEstimator):
     def _restore_state(self, meta: dict, prefix: str, arrays: dict, jacobian) -> None:
         """Set the arrays saved by :meth:`_persist_state` back (scalars are already set)."""
         from ._basis_state import basis_from_state
+
         self.weights_ = arrays[prefix + "weights"]
         self.ranks_ = arrays[prefix + "ranks"]
         self.fold_costs_ = arrays[prefix + "fold_costs"]

@@ -10,11 +10,11 @@ Notation (paper → code)
 With orthonormal rows, ‖ũ_ns − Ñ_s ũ_ns‖² = ‖Ã_s ũ_ns‖² = Σ_{j≤s} (α_jᵀ ũ_ns)², so each
 objective splits into one term per constraint vector:
 
-* eq. ``learn-n-uns`` (paper eq. 7):  E_ns[Ñ] = Σ_n ‖ũ_ns,n − Ñ_n ũ_ns,n‖²
+* eq. (7) ``learn-n-uns`` (paper eq. 7):  E_ns[Ñ] = Σ_n ‖ũ_ns,n − Ñ_n ũ_ns,n‖²
   — residual of vector s: r_n = α_s(x_n)ᵀ ũ_ns,n (one per sample);
-* eq. ``learn-n-uts`` (paper eq. 8):  E_ts[Ñ] = Σ_n ‖Ñ_n ũ_ts,n‖²
+* eq. (8) ``learn-n-uts`` (paper eq. 8):  E_ts[Ñ] = Σ_n ‖Ñ_n ũ_ts,n‖²
   — residual: r_n = w_n − α_s (α_sᵀ w_n), w_n = Ñ_{s−1,n} ũ_ts,n (n_action per sample);
-* eq. ``learn-n-with-tasks`` (paper eq. 9):  E[Ñ] = E_ns + E_ts, both residuals stacked.
+* eq. (9) ``learn-n-with-tasks`` (paper eq. 9):  E[Ñ] = E_ns + E_ts, both residuals stacked.
 
 E_ns never decreases as vectors are added and E_ts never increases: used alone, the first
 favours too few constraints (rank of Ñ over-estimated) and the second too many; their sum is
@@ -83,7 +83,7 @@ def objective_terms(
     U_ns: NDArray[np.float64],
     U_ts: NDArray[np.float64] | None,
 ) -> dict[str, float]:
-    """Values of eqs. ``learn-n-uns``, ``learn-n-uts`` and their sum for orthonormal rows.
+    """Values of eqs. (7) ``learn-n-uns``, (8) ``learn-n-uts`` and their sum for orthonormal rows.
 
     Parameters
     ----------

@@ -183,8 +183,7 @@ def _needs_jacobian(description: dict) -> bool:
         return True
     inside = [*params.values(), *description.values()]  # sub-estimators, fitted or not
     return any(
-        isinstance(value, dict) and "class" in value and _needs_jacobian(value)
-        for value in inside
+        isinstance(value, dict) and "class" in value and _needs_jacobian(value) for value in inside
     )
 
 

@@ -162,9 +162,7 @@ class IdentifiabilityWarning(UserWarning):
 NO_TASK_VARIATION = 5e-4
 
 
-def varying_task_part(
-    kind: ConstraintKind, X, U_ts, features, rng
-) -> NDArray[np.float64] | None:
+def varying_task_part(kind: ConstraintKind, X, U_ts, features, rng) -> NDArray[np.float64] | None:
     """ũ_ts^⊥ for a step-2 estimator's task terms (both estimators' one copy of the rule).
 
     ũ_ts less its projection onto the kind's smooth functions of x
@@ -188,7 +186,7 @@ def task_variation(features: NDArray[np.float64], U_ts: NDArray[np.float64]) -> 
     column, over the samples). What remains is the task motion that differs between
     demonstrations passing through the same states, which is what tells a constraint apart
     from null-space motion: any smooth part of ũ_ts could equally be null-space motion that
-    eq. ``learn-uns`` left out of ũ_ns (with two or more free directions that equation is
+    eq. (5) ``learn-uns`` left out of ũ_ns (with two or more free directions that equation is
     exactly solved by every ũ = P(x) u_ns, P a projection onto part of the null space).
 
     Parameters
@@ -245,7 +243,7 @@ def warn_if_unidentifiable(
         message = (
             "S is not identifiable from these data (no task part): the actions never move "
             f"along some direction, yet only {share:.2g} of their energy varies between "
-            "demonstrations, as if b = 0. Eq. learn-n-with-tasks then has no task term to "
+            "demonstrations, as if b = 0. Eq. (9) learn-n-with-tasks then has no task term to "
             "reward a constraint. For data with b = 0, fit the constraint on U alone without "
             "U_ts (ConstraintModel(...).fit(X, U) or ClosedFormConstraint, with tol set from "
             "the noise level, as `cclearn fit --positions` does), or give n_constraints."
@@ -257,7 +255,7 @@ def warn_if_unidentifiable(
             f"{share:.2g} of the action energy varies between demonstrations through the "
             "same states, so u is one smooth function of the state. Either there is no "
             "constraint, or its task part b(x) is the same function of the state in every "
-            "demonstration, which eq. learn-uns cannot tell from null-space motion (S = 0 "
+            "demonstration, which eq. (5) learn-uns cannot tell from null-space motion (S = 0 "
             "comes out either way). Record demonstrations whose task targets differ (e.g. a "
             "target drawn per trajectory) through the same states, or give n_constraints."
         )

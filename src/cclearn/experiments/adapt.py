@@ -601,9 +601,7 @@ def _plot(summary: dict[str, Any], path) -> None:
                 "true": [entry["true"]],
                 **{f"π̃ {label}": [entry[v]] for v, label in ARM_VARIANTS.items()},
             }
-    plot_adaptation(
-        fields, paths, path, title=f"Adaptation, first of {summary['trials']} trials"
-    )
+    plot_adaptation(fields, paths, path, title=f"Adaptation, first of {summary['trials']} trials")
 
 
 # ------------------------------------------------------------------- figure
