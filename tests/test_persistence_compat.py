@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from numpy.testing import assert_array_equal
+from numpy.testing import assert_allclose, assert_array_equal
 
 import cclearn
 from cclearn.systems import ThreeLinkArm
@@ -54,6 +54,17 @@ def test_every_estimator_and_kind_has_a_file():
     }
 
 
+def _assert_same_predictions(predicted, stored, what):
+    """Bit for bit where the stored values were computed (NumPy 2); on other NumPy
+    versions (the minimum-versions run: 1.24) the same model predicts to rounding,
+    measured below 1e-15 absolute, and a loading error would be of the order of the
+    values themselves."""
+    if int(np.__version__.split(".")[0]) >= 2:
+        assert_array_equal(predicted, stored, err_msg=what)
+    else:
+        assert_allclose(predicted, stored, rtol=1e-8, atol=1e-13, err_msg=what)
+
+
 @pytest.mark.parametrize("name", NAMES)
 def test_old_file_predicts_identically(name, expected):
     model = _load(MODELS / f"{name}.npz")
@@ -63,7 +74,7 @@ def test_old_file_predicts_identically(name, expected):
     predictions = _predictions(name, expected)
     assert predictions
     for method, values in predictions.items():
-        assert_array_equal(getattr(model, method)(states), values, err_msg=f"{name}.{method}")
+        _assert_same_predictions(getattr(model, method)(states), values, f"{name}.{method}")
 
 
 @pytest.mark.parametrize("name", NAMES)
@@ -75,4 +86,7 @@ def test_old_file_saves_again_with_the_same_predictions(name, expected, tmp_path
     assert again.get_params(deep=False).keys() == model.get_params(deep=False).keys()
     states = expected["states/" + str(expected[f"{name}/dataset"])]
     for method, values in _predictions(name, expected).items():
-        assert_array_equal(getattr(again, method)(states), values, err_msg=f"{name}.{method}")
+        predicted = getattr(again, method)(states)
+        # the same environment: saving again changes nothing, to the bit
+        assert_array_equal(predicted, getattr(model, method)(states), err_msg=name)
+        _assert_same_predictions(predicted, values, f"{name}.{method}")
