@@ -56,12 +56,16 @@ def test_version_has_one_source():
     assert importlib.metadata.version("cclearn") == cclearn.__version__
 
 
+def _names(requirements) -> set[str]:
+    return {re.split(r"[<>=!~ \[]", requirement)[0].lower() for requirement in requirements}
+
+
 def test_declared_dependencies_are_the_imported_ones():
-    declared = {
-        re.split(r"[<>=!~ \[]", requirement)[0].lower()
-        for requirement in _pyproject()["project"]["dependencies"]
-    }
-    assert _third_party_imports() == declared
+    project = _pyproject()["project"]
+    declared = _names(project["dependencies"])
+    optional = _names(project["optional-dependencies"]["cluster"])  # imported on demand
+    assert _third_party_imports() - optional == declared
+    assert optional <= _third_party_imports()
 
 
 def test_minimum_versions_pin_every_declared_floor():

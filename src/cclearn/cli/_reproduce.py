@@ -49,6 +49,21 @@ def reproduce_names() -> list[str]:
     help="Worker processes for the trials.",
 )
 @click.option(
+    "--backend",
+    type=click.Choice(["local", "dask"]),
+    default="local",
+    show_default=True,
+    help="Where the trials run: local worker processes, or a Dask cluster (needs "
+    "dask[distributed]; the same results for the same seed).",
+)
+@click.option(
+    "--scheduler",
+    metavar="ADDRESS",
+    default=None,
+    help="With --backend dask: the scheduler's address (e.g. tcp://host:8786); without "
+    "it a local cluster of --jobs workers is started.",
+)
+@click.option(
     "--out",
     "out_dir",
     type=click.Path(file_okay=False, path_type=Path),
@@ -57,7 +72,15 @@ def reproduce_names() -> list[str]:
     metavar="DIR",
     help="Folder for <name>.json, <name>.md and <name>.png.",
 )
-def reproduce(experiment: str, trials: int, seed: int, jobs: int, out_dir: Path) -> None:
+def reproduce(
+    experiment: str,
+    trials: int,
+    seed: int,
+    jobs: int,
+    backend: str,
+    scheduler: str | None,
+    out_dir: Path,
+) -> None:
     """Reproduce a table or figure of the paper (§4), or all of them.
 
     toy: Table 1; arm: Table 2 (arm-dt0.1: the same with the arm simulated at dt 0.1 s
@@ -65,14 +88,19 @@ def reproduce(experiment: str, trials: int, seed: int, jobs: int, out_dir: Path)
     trajectories: Fig. 7; adapt: a learnt constraint and policy carried to a new
     constraint and a new task (§2); compare: the iterative against the closed-form
     constraint estimator. Writes DIR/<name>.json, DIR/<name>.md (the paper's values
-    beside ours) and DIR/<name>.png.
+    beside ours) and DIR/<name>.png. With --backend dask the trials run on a Dask
+    cluster (the one at --scheduler, or a local one).
     """
     from ..experiments import EXPERIMENTS
+    from ..experiments._common import trial_backend
 
+    if scheduler is not None and backend != "dask":
+        raise click.UsageError("--scheduler needs --backend dask.")
     make_output_folder(out_dir)
     names = list(EXPERIMENTS) if experiment == "all" else [experiment]
     started = time.perf_counter()
-    for name in names:
-        EXPERIMENTS[name](out_dir, trials=trials, seed=seed, jobs=jobs)
-        click.echo((out_dir / f"{name}.md").read_text(encoding="utf-8"))
+    with trial_backend(backend, scheduler, jobs):
+        for name in names:
+            EXPERIMENTS[name](out_dir, trials=trials, seed=seed, jobs=jobs)
+            click.echo((out_dir / f"{name}.md").read_text(encoding="utf-8"))
     click.echo(f"total {time.perf_counter() - started:.1f} s; results and figures in {out_dir}")

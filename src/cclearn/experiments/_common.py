@@ -7,6 +7,7 @@ in which the workers finish.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
@@ -23,6 +24,8 @@ from .._atomic import atomic_output
 from .._plotting import new_figure, save_figure
 
 __all__ = [
+    "BACKENDS",
+    "trial_backend",
     "FAILURE_FACTOR",
     "PAPER_SCALE",
     "format_median",
@@ -73,6 +76,70 @@ def split_seed(seed: int, n: int) -> list[int]:
     return [int(value) for value in np.random.SeedSequence(seed).generate_state(n)]
 
 
+#: The trial backends of :func:`trial_backend`.
+BACKENDS = ("local", "dask")
+_ON_CLUSTER = False
+
+
+@contextlib.contextmanager
+def trial_backend(backend: str = "local", scheduler: str | None = None, n_jobs: int = 2):
+    """Run the :func:`run_trials` calls inside on local processes or a Dask cluster.
+
+    Parameters
+    ----------
+    backend : {"local", "dask"}, default="local"
+        ``"local"``: ``n_jobs`` joblib worker processes on this machine (loky).
+        ``"dask"``: joblib's Dask backend on a ``dask.distributed`` cluster, the one at
+        ``scheduler`` or, without an address, a local cluster of ``n_jobs`` single-threaded
+        worker processes started (and closed) here. Needs ``dask[distributed]``
+        (``pip install "cclearn[cluster]"``). Each trial is seeded by its own seed and
+        every fit runs its linear algebra on one BLAS thread, so the results are the same
+        as a local run's for the same seed (tested).
+    scheduler : str or None
+        Address of a running scheduler, e.g. ``"tcp://10.0.0.5:8786"`` (``"dask"`` only).
+    n_jobs : int, default=2
+        Workers of the local cluster (``"dask"`` without ``scheduler``).
+    """
+    global _ON_CLUSTER
+    if backend not in BACKENDS:
+        raise ValueError(f"backend must be one of {BACKENDS}; got {backend!r}.")
+    if backend == "local":
+        if scheduler is not None:
+            raise ValueError("a scheduler address needs backend='dask'.")
+        yield
+        return
+    try:
+        from dask.distributed import Client, LocalCluster
+    except ImportError:
+        raise ValueError(
+            "the dask backend needs dask.distributed, which is not installed: "
+            'pip install "cclearn[cluster]"'
+        ) from None
+    from joblib import parallel_config
+
+    with contextlib.ExitStack() as stack:
+        if scheduler is None:
+            cluster = stack.enter_context(
+                LocalCluster(
+                    n_workers=n_jobs, threads_per_worker=1, processes=True, dashboard_address=None
+                )
+            )
+            stack.enter_context(Client(cluster))
+        else:
+            try:
+                stack.enter_context(Client(scheduler, timeout=30))
+            except (OSError, TimeoutError, ValueError) as error:
+                raise ValueError(
+                    f"cannot reach the Dask scheduler at {scheduler!r}: {error}"
+                ) from None
+        stack.enter_context(parallel_config(backend="dask"))
+        _ON_CLUSTER = True
+        try:
+            yield
+        finally:
+            _ON_CLUSTER = False
+
+
 def run_trials(
     function: Callable[..., Any],
     seeds: Sequence[int],
@@ -93,8 +160,15 @@ def run_trials(
 
     if n_jobs < 1:
         raise ValueError(f"the number of jobs must be at least 1; got {n_jobs}.")
-    tasks = (delayed(function)(seed, **kwargs) for seed in seeds)
-    results = Parallel(n_jobs=n_jobs, return_as="generator")(tasks)
+    tasks = [delayed(function)(seed, **kwargs) for seed in seeds]
+    # inside trial_backend("dask"): every worker of the cluster, whatever n_jobs says
+    n_jobs = -1 if _ON_CLUSTER else n_jobs
+    try:
+        results = Parallel(n_jobs=n_jobs, return_as="generator")(tasks)
+    except ValueError as error:  # joblib < 1.4: its Dask backend returns lists only
+        if not _ON_CLUSTER or "return_as" not in str(error):
+            raise
+        results = Parallel(n_jobs=n_jobs)(tasks)
     with tqdm(
         total=len(seeds), desc=desc, unit="trial", file=sys.stderr, disable=not progress
     ) as bar:
