@@ -1,0 +1,66 @@
+"""How often the number of constraints S comes out right on identifiable problems.
+
+A point moving on planes or a sphere (``make_point_on_surface``: a task target drawn per
+trajectory, a smooth null-space policy, 40 steps per trajectory), fitted by
+``ProjectionLearner`` with both step-2 methods at two data sizes. Prints one row per case:
+the share of seeds with S right and the S found per seed.
+
+    python benchmarks/rank_identification.py [--seeds 5]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+import warnings
+
+from cclearn import ProjectionLearner
+from cclearn.systems import make_point_on_surface
+
+CASES = [
+    ("plane", 3, 1),
+    ("plane", 3, 2),
+    ("plane", 5, 2),
+    ("plane", 7, 1),
+    ("plane", 7, 3),
+    ("sphere", 3, 1),
+]
+N_BASIS = {3: 16, 5: 24, 7: 32}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, default=5)
+    parser.add_argument("--trajectories", type=int, nargs="+", default=[30, 150])
+    args = parser.parse_args()
+    warnings.simplefilter("ignore")
+    print(f"{'surface':8s} {'Q':>2s} {'S':>2s}  {'method':11s} {'traj':>4s}  right  S found    s")
+    for surface, n_action, n_constraints in CASES:
+        kind = "state_dependent" if surface == "sphere" else "state_independent"
+        for method in ("iterative", "closed_form"):
+            for n_trajectories in args.trajectories:
+                started = time.perf_counter()
+                found = []
+                for seed in range(args.seeds):
+                    data = make_point_on_surface(
+                        n_trajectories,
+                        n_action,
+                        surface,
+                        n_constraints=n_constraints,
+                        random_state=seed,
+                    )
+                    model = ProjectionLearner(
+                        kind, N_BASIS[n_action], method=method, random_state=seed
+                    ).fit(data.X, data.U)
+                    found.append(int(model.n_constraints_))
+                right = sum(s == n_constraints for s in found)
+                print(
+                    f"{surface:8s} {n_action:2d} {n_constraints:2d}  {method:11s} "
+                    f"{n_trajectories:4d}  {right}/{len(found)}    {found}  "
+                    f"{time.perf_counter() - started:4.0f}",
+                    flush=True,
+                )
+
+
+if __name__ == "__main__":
+    main()
