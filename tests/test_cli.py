@@ -109,20 +109,25 @@ def test_fit_with_the_closed_form_estimator(toy, tmp_path):
 
 @pytest.mark.parametrize("suffix", [".csv", ".npz"])
 def test_predict_writes_null_space_and_projection(toy, tmp_path, suffix):
+    # the model saved by ``cclearn fit`` knows its columns: the outputs are named after
+    # the actions u0, u1 (this test read u_ns_0, N_0_0, ... before models had names), and
+    # u_ts is written because the CSV holds the actions (tests/test_cli_predict.py has more)
     out = tmp_path / f"prediction{suffix}"
     result = run("predict", toy["model"], toy["csv"], "--states", "x0,x1", "--out", out)
     assert result.returncode == 0, result.stderr
-    names = ["u_ns_0", "u_ns_1", "N_0_0", "N_0_1", "N_1_0", "N_1_1"]
-    (values,) = read_columns(out, names)
-    assert values.shape == (N_SAMPLES, 6)
-    if suffix == ".csv":
-        assert out.read_text().splitlines()[0] == ",".join(names)
     model = cclearn.load(toy["model"])
     X = toy["data"].X
-    assert_allclose(values[:, :2], model.predict_null_space(X), rtol=1e-12, atol=1e-12)
-    assert_allclose(
-        values[:, 2:], model.predict_projection(X).reshape(N_SAMPLES, 4), rtol=1e-12, atol=1e-12
-    )
+    if suffix == ".csv":
+        names = ["u_ns_u0", "u_ns_u1", "N_u0_u0", "N_u0_u1", "N_u1_u0", "N_u1_u1"]
+        (values,) = read_columns(out, names)
+        header = out.read_text().splitlines()[0].split(",")
+        assert header == names[:2] + ["u_ts_u0", "u_ts_u1"] + names[2:]
+        null_space, projection = values[:, :2], values[:, 2:].reshape(N_SAMPLES, 2, 2)
+    else:
+        with np.load(out, allow_pickle=False) as archive:
+            null_space, projection = archive["u_ns"], archive["N"]
+    assert_allclose(null_space, model.predict_null_space(X), rtol=1e-12, atol=1e-12)
+    assert_allclose(projection, model.predict_projection(X), rtol=1e-12, atol=1e-12)
 
 
 def test_fit_reads_npz_with_one_matrix_or_several_columns(toy, tmp_path):

@@ -100,7 +100,6 @@ from ._step2 import (
     warn_if_unidentifiable,
 )
 from ._validation import (
-    check_matrix,
     check_nonnegative_float,
     make_rng,
 )
@@ -239,6 +238,7 @@ class ClosedFormConstraint(ConstraintPredictions, ActionEstimator):
         self
         """
         self._check_params()
+        self._record_names(X, U_ns=U_ns, U_ts=U_ts)
         X, U_ns, U_ts, energy_ns, energy_ts = check_components(X, U_ns, U_ts)
         n_action = U_ns.shape[1]
         rng = make_rng(self.random_state)
@@ -371,7 +371,7 @@ class ClosedFormConstraint(ConstraintPredictions, ActionEstimator):
     # --------------------------------------------------------------- prediction
     def _rows(self, X: ArrayLike) -> NDArray[np.float64]:
         check_is_fitted(self, "n_constraints_")
-        X = check_matrix(X, "X", n_columns=self.n_features_in_)
+        X = self._check_columns(X, "X")
         if self.n_constraints_ == 0:
             return np.zeros((X.shape[0], 0, self.n_action_))
         kind = make_kind(self)

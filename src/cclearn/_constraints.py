@@ -61,7 +61,6 @@ from ._step2 import (
 )
 from ._validation import (
     check_choice,
-    check_matrix,
     check_nonnegative_int,
     check_positive_int,
     make_rng,
@@ -365,6 +364,7 @@ class ConstraintModel(ConstraintPredictions, ActionEstimator):
         self
         """
         self._check_params()
+        self._record_names(X, U_ns=U_ns, U_ts=U_ts)
         X, U_ns, U_ts, energy_ns, energy_ts = check_components(X, U_ns, U_ts)
         if U_ts is None:
             for name in ("objective", "rank_objective"):
@@ -472,7 +472,7 @@ class ConstraintModel(ConstraintPredictions, ActionEstimator):
     def _rows(self, X: ArrayLike) -> NDArray[np.float64]:
         """Orthonormal constraint vectors α̂_1 … α̂_S at each state, shape (n, S, Q)."""
         check_is_fitted(self, "n_constraints_")
-        X = check_matrix(X, "X", n_columns=self.n_features_in_)
+        X = self._check_columns(X, "X")
         if self.n_constraints_ == 0:
             return np.zeros((X.shape[0], 0, self.n_action_))
         kind = make_kind(self)

@@ -428,6 +428,7 @@ class NullSpaceComponent(ActionEstimator):
         self
         """
         self._check_params()
+        self._record_names(X, U=U)
         X = check_matrix(X, "X")
         U = check_actions(U, "U")
         check_same_rows(X=X, U=U)
@@ -610,7 +611,7 @@ class NullSpaceComponent(ActionEstimator):
         ndarray of shape (n_samples, n_action)
         """
         check_is_fitted(self, "weights_")
-        X = check_matrix(X, "X", n_columns=self.n_features_in_)
+        X = self._check_columns(X, "X")
         return self.basis_.transform(X) @ self.weights_.T
 
     def score(self, X: ArrayLike, U: ArrayLike) -> float:
@@ -633,8 +634,8 @@ class NullSpaceComponent(ActionEstimator):
             −Σ_n r_n² / (N σ²_u), σ²_u the total variance of U; 0 is a perfect fit.
         """
         check_is_fitted(self, "weights_")
-        X = check_matrix(X, "X", n_columns=self.n_features_in_)
-        U = check_matrix(U, "U", n_columns=self.n_action_, min_rows=2)
+        X = self._check_columns(X, "X")
+        U = self._check_columns(U, "U", "action_names_", n_columns=self.n_action_, min_rows=2)
         check_same_rows(X=X, U=U)
         cost = _cost(self.weights_, self.basis_.transform(X), U)
         return -cost / (len(U) * total_variance(U))
@@ -657,7 +658,7 @@ class NullSpaceComponent(ActionEstimator):
             ũ_ns.
         """
         check_is_fitted(self, "weights_")
-        U = check_matrix(U, "U", n_columns=self.n_action_)
+        U = self._check_columns(U, "U", "action_names_", n_columns=self.n_action_)
         U_ns = self.predict(X)
         check_same_rows(X=U_ns, U=U)
         return U - U_ns, U_ns

@@ -2,9 +2,10 @@
 
 A model file is one ``.npz`` archive (read with ``allow_pickle=False``) holding the
 learned arrays and, under the key ``"__metadata__"``, a UTF-8 JSON document with the
-format name and version, the estimator class and parameters, its scalar attributes and a
-SHA-256 digest of every array. Loading therefore never executes code, and a truncated,
-edited or foreign file is refused with a :class:`ValueError`.
+format name and version, the estimator class and parameters, its scalar attributes, its
+column names (if it was fitted with names) and a SHA-256 digest of every array. Loading
+therefore never executes code, and a truncated, edited or foreign file is refused with a
+:class:`ValueError`.
 
 This module knows no estimator. Every class deriving from :class:`PersistenceMixin` that
 defines the two hooks below is entered, under its class name (the name written into model
@@ -162,9 +163,20 @@ def _construct(description: dict, jacobian):
     return cls(**params)
 
 
+#: Fitted column names (see cclearn._base), kept as JSON lists under "names" when set.
+_NAME_ATTRIBUTES = ("feature_names_in_", "action_names_")
+
+
 def _state(estimator, prefix: str, arrays: dict) -> dict:
     meta: dict[str, Any] = {"class": _registered_name(estimator), "params": _params(estimator)}
     meta.update(estimator._persist_state(prefix, arrays))
+    names = {
+        attribute: [str(name) for name in getattr(estimator, attribute)]
+        for attribute in _NAME_ATTRIBUTES
+        if hasattr(estimator, attribute)
+    }
+    if names:  # a model fitted without names is written exactly as before
+        meta["names"] = names
     return meta
 
 
@@ -172,6 +184,10 @@ def _from_state(meta: dict, prefix: str, arrays: dict, jacobian):
     estimator = _construct(meta, jacobian)
     for key, value in meta["scalars"].items():
         setattr(estimator, key, value)
+    for attribute, names in meta.get("names", {}).items():
+        if attribute not in _NAME_ATTRIBUTES or not all(isinstance(n, str) for n in names):
+            raise ValueError(f"unexpected column names {attribute}: {names!r}.")
+        setattr(estimator, attribute, np.array(names, dtype=object))
     estimator._restore_state(meta, prefix, arrays, jacobian)
     return estimator
 

@@ -246,6 +246,7 @@ class PolicyLearner(ActionEstimator):
             or when fewer usable samples than ``n_basis`` remain.
         """
         model, n_basis, width_scale, ridge = self._check_params()
+        self._record_names(X, U_ns=U_ns)
         X = check_matrix(X, "X")
         if U_ns is None:
             raise ValueError(
@@ -345,7 +346,7 @@ class PolicyLearner(ActionEstimator):
         ndarray of shape (n_samples, n_action)
         """
         check_is_fitted(self, "basis_")
-        X = check_matrix(X, "X", n_columns=self.n_features_in_)
+        X = self._check_columns(X, "X")
         return self._predict(X)
 
     # ------------------------------------------------------------ persistence

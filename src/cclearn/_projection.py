@@ -295,6 +295,7 @@ class ProjectionLearner(ActionEstimator):
         -------
         self
         """
+        self._record_names(X, U=U)
         X = check_matrix(X, "X")
         U = check_actions(U, "U")
         check_same_rows(X=X, U=U)
@@ -311,6 +312,7 @@ class ProjectionLearner(ActionEstimator):
         constraint.fit(X, U_ns, U_ts)
         self.null_space_ = null_space
         self.constraint_ = constraint
+        self._copy_names(null_space, constraint)
         self.n_constraints_ = constraint.n_constraints_
         self.n_features_in_ = X.shape[1]
         self.n_action_ = U.shape[1]
@@ -338,8 +340,8 @@ class ProjectionLearner(ActionEstimator):
         self
         """
         check_is_fitted(self, "constraint_")
-        X = check_matrix(X, "X", n_columns=self.n_features_in_)
-        U = check_actions(U, "U")
+        X = self._check_columns(X, "X")
+        U = self._check_columns(U, "U", "action_names_", check_actions)
         check_same_rows(X=X, U=U)
         method, kind = _method_of(self.constraint_), self.constraint_.kind
         if method != "iterative" or kind not in REFINABLE_KINDS:

@@ -15,6 +15,7 @@ from pathlib import Path
 import click
 
 from .. import ProjectionLearner
+from .._base import named
 from .._tabular import read_columns
 from ._fit_recording import fit_recording
 from ._shared import OneLineUsage, check_folder, columns, model_options
@@ -90,7 +91,7 @@ def fit(
         random_state=seed,
     )
     tic = time.perf_counter()
-    model.fit(X, U)
+    model.fit(named(X, states), named(U, actions))  # the model remembers the column names
     seconds = time.perf_counter() - tic
     model.save(model_path)
     constraint = model.constraint_
