@@ -12,4 +12,6 @@ BLOCKS = re.findall(r"```python\n(.*?)```", README.read_text(encoding="utf-8"), 
 @pytest.mark.parametrize("index", range(len(BLOCKS)))
 def test_readme_example_runs(index, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)  # examples save model files in the working folder
+    if "import pandas" in BLOCKS[index]:
+        pytest.importorskip("pandas")  # a test dependency, not a dependency of cclearn
     exec(compile(BLOCKS[index], f"README.md example {index + 1}", "exec"), {})

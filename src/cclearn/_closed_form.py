@@ -175,6 +175,11 @@ class ClosedFormConstraint(ConstraintPredictions, ActionEstimator):
         Fitted basis (``"state_dependent"`` only).
     n_features_in_ : int
     n_action_ : int
+    feature_names_in_ : ndarray of str objects of shape (n_features_in_,)
+        Names of the state columns, when X was a table with string column names (a
+        DataFrame); a table given later is put into this order (:mod:`cclearn._base`).
+    action_names_ : ndarray of str objects of shape (n_action_,)
+        Names of the action columns, when the actions were such a table.
     n_task_ : int
         Rows of the Jacobian (``"selection"`` only; else equal to n_action).
 

@@ -348,6 +348,11 @@ class NullSpaceComponent(ActionEstimator):
         Number of state dimensions.
     n_action_ : int
         Number of action dimensions.
+    feature_names_in_ : ndarray of str objects of shape (n_features_in_,)
+        Names of the state columns, when X was a table with string column names (a
+        DataFrame); a table given later is put into this order (:mod:`cclearn._base`).
+    action_names_ : ndarray of str objects of shape (n_action_,)
+        Names of the action columns, when the actions were such a table.
 
     References
     ----------

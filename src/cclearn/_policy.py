@@ -185,6 +185,11 @@ class PolicyLearner(ActionEstimator):
     n_features_in_ : int
         n_state.
     n_action_ : int
+    feature_names_in_ : ndarray of str objects of shape (n_features_in_,)
+        Names of the state columns, when X was a table with string column names (a
+        DataFrame); a table given later is put into this order (:mod:`cclearn._base`).
+    action_names_ : ndarray of str objects of shape (n_action_,)
+        Names of the action columns, when the actions were such a table.
 
     Examples
     --------
