@@ -212,3 +212,17 @@ def test_a_named_constraint_model_names_its_projection(toy, tmp_path):
     result = invoke("predict", tmp_path / "c.npz", toy["csv"], "--out", out)
     assert result.exit_code == 0, result.output
     assert out.read_text().splitlines()[0] == "N_vx_vx,N_vx_vy,N_vy_vx,N_vy_vy"
+
+
+def test_names_a_csv_header_cannot_hold_are_refused(toy, tmp_path):
+    data = toy["data"]
+    model = cclearn.ProjectionLearner(n_basis=5, n_restarts=1, random_state=0).fit(
+        NamedColumns(data.X, ["x", "y"]), NamedColumns(data.U, ["v,x", "vy"])
+    )
+    model.save(tmp_path / "m.npz")
+    out = tmp_path / "p.csv"
+    result = invoke("predict", tmp_path / "m.npz", toy["csv"], "--out", out)
+    assert_one_line_error(result, "cannot be written to a CSV header", "--out FILE.npz")
+    assert not out.exists()
+    result = invoke("predict", tmp_path / "m.npz", toy["csv"], "--out", tmp_path / "p.npz")
+    assert result.exit_code == 0, result.output

@@ -120,8 +120,9 @@ def column_order(
     """
     if fitted is None or given is None:
         return None
-    missing = [column for column in fitted if column not in set(given)]
-    unexpected = [column for column in given if column not in set(fitted)]
+    fitted_set, given_set = set(fitted), set(given)
+    missing = [column for column in fitted if column not in given_set]
+    unexpected = [column for column in given if column not in fitted_set]
     if missing or unexpected:
         parts = []
         if missing:

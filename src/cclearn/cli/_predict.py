@@ -174,6 +174,12 @@ def predict(
             blocks.append(outputs[key])
     names += [f"N_{a}_{b}" for a in labels for b in labels]
     blocks.append(projection.reshape(X.shape[0], -1))
+    awkward = [name for name in names if any(c in name for c in ',"\r\n')]
+    if awkward:  # the header row is written unquoted
+        raise CliError(
+            f"the output column name(s) {awkward} cannot be written to a CSV header; "
+            "write NPZ instead (--out FILE.npz)."
+        )
     repeated = sorted({name for name in names if names.count(name) > 1})
     if repeated:
         raise CliError(f"the output would repeat the column name(s) {repeated}; rename --keep.")
