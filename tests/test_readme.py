@@ -14,4 +14,6 @@ def test_readme_example_runs(index, tmp_path, monkeypatch):
     if "not run by the tests" in BLOCKS[index].splitlines()[0]:
         pytest.skip("the example says it needs what this machine has not (e.g. SLURM)")
     monkeypatch.chdir(tmp_path)  # examples save model files in the working folder
+    if "import pandas" in BLOCKS[index]:
+        pytest.importorskip("pandas")  # a test dependency, not a dependency of cclearn
     exec(compile(BLOCKS[index], f"README.md example {index + 1}", "exec"), {})

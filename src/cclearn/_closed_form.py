@@ -100,7 +100,6 @@ from ._step2 import (
     warn_if_unidentifiable,
 )
 from ._validation import (
-    check_matrix,
     check_nonnegative_float,
     make_rng,
 )
@@ -176,6 +175,11 @@ class ClosedFormConstraint(ConstraintPredictions, ActionEstimator):
         Fitted basis (``"state_dependent"`` only).
     n_features_in_ : int
     n_action_ : int
+    feature_names_in_ : ndarray of str objects of shape (n_features_in_,)
+        Names of the state columns, when X was a table with string column names (a
+        DataFrame); a table given later is put into this order (:mod:`cclearn._base`).
+    action_names_ : ndarray of str objects of shape (n_action_,)
+        Names of the action columns, when the actions were such a table.
     n_task_ : int
         Rows of the Jacobian (``"selection"`` only; else equal to n_action).
 
@@ -239,6 +243,7 @@ class ClosedFormConstraint(ConstraintPredictions, ActionEstimator):
         self
         """
         self._check_params()
+        self._record_names(X, U_ns=U_ns, U_ts=U_ts)
         X, U_ns, U_ts, energy_ns, energy_ts = check_components(X, U_ns, U_ts)
         n_action = U_ns.shape[1]
         rng = make_rng(self.random_state)
@@ -371,7 +376,7 @@ class ClosedFormConstraint(ConstraintPredictions, ActionEstimator):
     # --------------------------------------------------------------- prediction
     def _rows(self, X: ArrayLike) -> NDArray[np.float64]:
         check_is_fitted(self, "n_constraints_")
-        X = check_matrix(X, "X", n_columns=self.n_features_in_)
+        X = self._check_columns(X, "X")
         if self.n_constraints_ == 0:
             return np.zeros((X.shape[0], 0, self.n_action_))
         kind = make_kind(self)

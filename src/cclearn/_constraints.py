@@ -61,7 +61,6 @@ from ._step2 import (
 )
 from ._validation import (
     check_choice,
-    check_matrix,
     check_nonnegative_int,
     check_positive_int,
     make_rng,
@@ -296,6 +295,11 @@ class ConstraintModel(ConstraintPredictions, ActionEstimator):
         Fitted basis (``"state_dependent"`` only).
     n_features_in_ : int
     n_action_ : int
+    feature_names_in_ : ndarray of str objects of shape (n_features_in_,)
+        Names of the state columns, when X was a table with string column names (a
+        DataFrame); a table given later is put into this order (:mod:`cclearn._base`).
+    action_names_ : ndarray of str objects of shape (n_action_,)
+        Names of the action columns, when the actions were such a table.
     n_task_ : int
         Rows of the Jacobian (``"selection"`` only; else equal to n_action).
 
@@ -365,6 +369,7 @@ class ConstraintModel(ConstraintPredictions, ActionEstimator):
         self
         """
         self._check_params()
+        self._record_names(X, U_ns=U_ns, U_ts=U_ts)
         X, U_ns, U_ts, energy_ns, energy_ts = check_components(X, U_ns, U_ts)
         if U_ts is None:
             for name in ("objective", "rank_objective"):
@@ -472,7 +477,7 @@ class ConstraintModel(ConstraintPredictions, ActionEstimator):
     def _rows(self, X: ArrayLike) -> NDArray[np.float64]:
         """Orthonormal constraint vectors α̂_1 … α̂_S at each state, shape (n, S, Q)."""
         check_is_fitted(self, "n_constraints_")
-        X = check_matrix(X, "X", n_columns=self.n_features_in_)
+        X = self._check_columns(X, "X")
         if self.n_constraints_ == 0:
             return np.zeros((X.shape[0], 0, self.n_action_))
         kind = make_kind(self)

@@ -185,6 +185,11 @@ class PolicyLearner(ActionEstimator):
     n_features_in_ : int
         n_state.
     n_action_ : int
+    feature_names_in_ : ndarray of str objects of shape (n_features_in_,)
+        Names of the state columns, when X was a table with string column names (a
+        DataFrame); a table given later is put into this order (:mod:`cclearn._base`).
+    action_names_ : ndarray of str objects of shape (n_action_,)
+        Names of the action columns, when the actions were such a table.
 
     Examples
     --------
@@ -246,6 +251,7 @@ class PolicyLearner(ActionEstimator):
             or when fewer usable samples than ``n_basis`` remain.
         """
         model, n_basis, width_scale, ridge = self._check_params()
+        self._record_names(X, U_ns=U_ns)
         X = check_matrix(X, "X")
         if U_ns is None:
             raise ValueError(
@@ -345,7 +351,7 @@ class PolicyLearner(ActionEstimator):
         ndarray of shape (n_samples, n_action)
         """
         check_is_fitted(self, "basis_")
-        X = check_matrix(X, "X", n_columns=self.n_features_in_)
+        X = self._check_columns(X, "X")
         return self._predict(X)
 
     # ------------------------------------------------------------ persistence

@@ -137,6 +137,11 @@ class ProjectionLearner(ActionEstimator):
         ``"step 1: …; step 2: …"``, the ``stop_reason_`` of each step.
     n_features_in_ : int
     n_action_ : int
+    feature_names_in_ : ndarray of str objects of shape (n_features_in_,)
+        Names of the state columns, when X was a table with string column names (a
+        DataFrame); a table given later is put into this order (:mod:`cclearn._base`).
+    action_names_ : ndarray of str objects of shape (n_action_,)
+        Names of the action columns, when the actions were such a table.
     """
 
     def __init__(
@@ -295,6 +300,7 @@ class ProjectionLearner(ActionEstimator):
         -------
         self
         """
+        self._record_names(X, U=U)
         X = check_matrix(X, "X")
         U = check_actions(U, "U")
         check_same_rows(X=X, U=U)
@@ -311,6 +317,7 @@ class ProjectionLearner(ActionEstimator):
         constraint.fit(X, U_ns, U_ts)
         self.null_space_ = null_space
         self.constraint_ = constraint
+        self._copy_names(null_space, constraint)
         self.n_constraints_ = constraint.n_constraints_
         self.n_features_in_ = X.shape[1]
         self.n_action_ = U.shape[1]
@@ -338,8 +345,8 @@ class ProjectionLearner(ActionEstimator):
         self
         """
         check_is_fitted(self, "constraint_")
-        X = check_matrix(X, "X", n_columns=self.n_features_in_)
-        U = check_actions(U, "U")
+        X = self._check_columns(X, "X")
+        U = self._check_columns(U, "U", "action_names_", check_actions)
         check_same_rows(X=X, U=U)
         method, kind = _method_of(self.constraint_), self.constraint_.kind
         if method != "iterative" or kind not in REFINABLE_KINDS:
