@@ -28,8 +28,17 @@ N = 60
 HEADER = ["id", "t", "x", "y", "vx", "vy"]
 
 
+def _runner() -> CliRunner:
+    """A runner with stderr apart from stdout (click 8.1 needs ``mix_stderr=False``;
+    8.2 removed the argument and always keeps them apart)."""
+    try:
+        return CliRunner(mix_stderr=False)
+    except TypeError:
+        return CliRunner()
+
+
 def invoke(*args):
-    return CliRunner().invoke(cli, [str(arg) for arg in args])
+    return _runner().invoke(cli, [str(arg) for arg in args])
 
 
 def assert_one_line_error(result, *fragments):
