@@ -114,8 +114,17 @@ def test_foreign_and_missing_files_are_refused(tmp_path):
         cclearn.load(tmp_path / "missing.npz")
     text = tmp_path / "text.npz"
     text.write_text("hello")
-    with pytest.raises(ValueError, match="not a readable"):
+    with pytest.raises(ValueError, match=r"not a cclearn model \(text, starting 'hello'"):
         cclearn.load(text)
+
+
+def test_an_npz_of_python_objects_is_refused_without_pointing_at_pickle(tmp_path):
+    """Regression: NumPy's own message advised loading the file with allow_pickle."""
+    path = tmp_path / "objects.npz"
+    np.savez(path, a=np.array([{"x": 1}], dtype=object))
+    with pytest.raises(ValueError, match="not a cclearn model") as info:
+        cclearn.load(path)
+    assert "allow_pickle" not in str(info.value)
 
 
 def test_file_holds_no_pickled_object(tmp_path, fitted):

@@ -253,6 +253,45 @@ def save(estimator, path: str | os.PathLike) -> None:
         np.savez(stream, **arrays)
 
 
+_NPY_MAGIC = b"\x93NUMPY"
+_ZIP_MAGIC = b"PK\x03\x04"  # an .npz is a zip archive; an empty one starts PK\x05\x06
+_MODEL_IS = "a model is the .npz that cclearn.save or `cclearn fit` writes"
+
+
+def _decodes(data: bytes) -> bool:
+    try:
+        data.decode("utf-8")
+    except UnicodeDecodeError:
+        return False
+    return True
+
+
+def _not_a_model(path: Path) -> str | None:
+    """What ``path`` is when it cannot be a model file, read from its first bytes only,
+    e.g. ``"a NumPy .npy array, as numpy.save writes"``; ``None`` if it may be one."""
+    if path.is_dir():
+        return "a directory"
+    with open(path, "rb") as stream:
+        start = stream.read(256)
+    if not start:
+        return "an empty file"
+    if start.startswith(_NPY_MAGIC):
+        return f"a NumPy .npy array, as numpy.save writes; {_MODEL_IS}"
+    if start.startswith((_ZIP_MAGIC, b"PK\x05\x06")):
+        return None
+    try:  # the 256 bytes may end inside a character: up to 3 bytes of it dropped
+        text = next(
+            start[: len(start) - cut].decode("utf-8")
+            for cut in range(4)
+            if _decodes(start[: len(start) - cut])
+        )
+    except StopIteration:
+        return "binary data, neither an .npz archive nor text"
+    first = text.lstrip("\ufeff").splitlines()[0] if text.strip() else ""
+    shown = first if len(first) <= 40 else first[:40] + "..."
+    return f"text, starting {shown!r}; {_MODEL_IS}"
+
+
 def load(path: str | os.PathLike, *, jacobian: Callable | None = None):
     """Load an estimator saved by :func:`save` (no code is executed).
 
@@ -272,13 +311,18 @@ def load(path: str | os.PathLike, *, jacobian: Callable | None = None):
     Raises
     ------
     ValueError
-        If the file is missing, truncated, altered, of another format or version, names
-        an estimator class this cclearn does not know, or holds a selection model and is
-        loaded without its ``jacobian``.
+        If the file is missing, not a cclearn model (``"<file>: not a cclearn model
+        (<what it is>)"``: a directory, an empty file, a NumPy ``.npy`` array, text such
+        as CSV, an ``.npz`` archive of other arrays), truncated, altered, of another
+        format or version, names an estimator class this cclearn does not know, or holds
+        a selection model and is loaded without its ``jacobian``.
     """
     path = Path(path)
-    if not path.is_file():
+    if not path.exists():
         raise ValueError(f"no model file at {str(path)!r}.")
+    found = _not_a_model(path)
+    if found is not None:
+        raise ValueError(f"{path}: not a cclearn model ({found}).")
     try:
         with np.load(path, allow_pickle=False) as archive:
             arrays = {key: archive[key] for key in archive.files}
@@ -290,11 +334,22 @@ def load(path: str | os.PathLike, *, jacobian: Callable | None = None):
         KeyError,
         io.UnsupportedOperation,
     ) as exc:
+        reason = " ".join(str(exc).split())
+        if "pickle" in reason:  # NumPy's reason would point at unsafe loading: not repeated
+            raise ValueError(
+                f"{path}: not a cclearn model (an .npz archive holding Python objects, "
+                "which cclearn never loads)."
+            ) from None
         raise ValueError(
-            f"{str(path)!r} is not a readable cclearn model (truncated or not an .npz file): {exc}"
+            f"{path}: not a readable cclearn model (a truncated or damaged .npz archive: "
+            f"{reason})."
         ) from None
     if _META_KEY not in arrays:
-        raise ValueError(f"{str(path)!r} has no cclearn metadata; it is not a cclearn model.")
+        names = ", ".join(sorted(arrays)[:8]) + (", ..." if len(arrays) > 8 else "")
+        raise ValueError(
+            f"{path}: not a cclearn model (an .npz archive of arrays {names or '(none)'}, "
+            "without cclearn's metadata)."
+        )
     try:
         document = json.loads(arrays.pop(_META_KEY).tobytes().decode("utf-8"))
     except (UnicodeDecodeError, json.JSONDecodeError) as exc:
