@@ -166,14 +166,14 @@ def test_non_numeric_cell_names_its_line(tmp_path):
     path = tmp_path / "bad.csv"
     write_csv(path, ["x0", "x1", "u0", "u1"], [[0.1, 0.2, 0.3, 0.4]] * 5 + [[0.1, "oops", 0, 0]])
     result = run("fit", path, "--states", "x0,x1", "--actions", "u0,u1", "--out", tmp_path / "m")
-    assert_one_line_error(result, "line 7", "'x1'", "'oops' is not a number")
+    assert_one_line_error(result, f"{path}:7:2: column 'x1'", "'oops' is not a number")
 
 
 def test_row_with_missing_fields_names_its_line(tmp_path):
     path = tmp_path / "short.csv"
     path.write_text("x0,x1,u0,u1\n0,0,0,0\n0,0,0\n")
     result = run("fit", path, "--states", "x0,x1", "--actions", "u0,u1", "--out", tmp_path / "m")
-    assert_one_line_error(result, "line 3", "3 field(s)")
+    assert_one_line_error(result, f"{path}:3: 3 field(s)")
 
 
 def test_too_few_rows(tmp_path):

@@ -149,7 +149,7 @@ def test_malformed_recording_names_the_line(tmp_path):
     lines[12] = "1,2"
     path.write_text("\n".join(lines) + "\n")
     result = run("fit-recording", path, *BASE, "--out", tmp_path / "m.npz")
-    assert_one_line_error(result, "line 13", "2 field(s)")
+    assert_one_line_error(result, f"{path}:13: 2 field(s)")
 
 
 def test_unknown_position_column(recording, tmp_path):

@@ -156,11 +156,12 @@ def test_malformed_rows_name_their_line(tmp_path):
     lines = path.read_text().splitlines()
     lines[7] = lines[7].replace(",", ",oops,", 1).rsplit(",", 1)[0]  # same field count
     path.write_text("\n".join(lines) + "\n")
-    with pytest.raises(ValueError, match=r"line 8, column 'x': 'oops' is not a number"):
+    message = r"bad.csv:8:2: column 'x' \(column 2\): 'oops' is not a number"
+    with pytest.raises(ValueError, match=message):
         recordings.load_recording(path)
     lines[7] = "1,2,3"
     path.write_text("\n".join(lines) + "\n")
-    with pytest.raises(ValueError, match=r"line 8: 3 field\(s\), but the header has 8"):
+    with pytest.raises(ValueError, match=r"bad.csv:8: 3 field\(s\), but the header has 8"):
         recordings.load_recording(path)
 
 
