@@ -14,6 +14,7 @@ then reachable in scikit-learn's nested way (``null_space__max_iter``,
 from __future__ import annotations
 
 import inspect
+import logging
 from collections.abc import Callable
 
 import numpy as np
@@ -30,6 +31,10 @@ from ._refine import REFINABLE_KINDS, refine_with_null_space
 from ._validation import check_actions, check_choice, check_matrix, check_same_rows, make_rng
 
 __all__ = ["METHODS", "NULL_SPACE_ARGUMENTS", "CONSTRAINT_ARGUMENTS", "ProjectionLearner"]
+
+# the steps of a fit, as INFO records: silent unless a caller adds a handler (the CLI's
+# progress lines, cclearn.cli._progress)
+_log = logging.getLogger(__name__)
 
 #: Step-2 estimators: the paper's Levenberg–Marquardt fit or the closed form.
 METHODS = ("iterative", "closed_form")
@@ -302,12 +307,14 @@ class ProjectionLearner(ActionEstimator):
         # parameters of step 2 are checked before the (longer) step 1 runs
         constraint._check_params()
         refine = self._refines(constraint)
+        _log.info("step 1: null-space component u_ns, eq. (5) (%d samples)", X.shape[0])
         null_space.fit(X, U)
         if self.constraint is None:  # step 2's basis follows step 1's choice
             if self.constraint_basis is None:
                 constraint.n_basis = null_space.n_basis_
             constraint.width_scale = null_space.width_scale_
         U_ts, U_ns = null_space.decompose(X, U)
+        _log.info("step 2: constraint (%s, %s)", constraint.kind, _method_of(constraint))
         constraint.fit(X, U_ns, U_ts)
         self.null_space_ = null_space
         self.constraint_ = constraint
@@ -347,6 +354,7 @@ class ProjectionLearner(ActionEstimator):
                 f"refinement needs method='iterative' and kind in {REFINABLE_KINDS}; got "
                 f"method={method!r}, kind={kind!r}."
             )
+        _log.info("refinement of the constraint with the training data")
         result = refine_with_null_space(
             self.constraint_, self.null_space_, X, U, random_state=self.random_state
         )

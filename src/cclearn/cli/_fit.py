@@ -3,7 +3,9 @@
 The old recording form, ``cclearn fit DATA... --positions COLS --velocity-from-positions
 …``, still works: :class:`FitCommand` hands it on to ``cclearn fit-recording`` (without
 ``--velocity-from-positions``, which that command does not need) after a one-line
-deprecation note on stderr.
+deprecation note on stderr (not with ``--quiet``).
+
+Progress: see :mod:`._progress`.
 """
 
 from __future__ import annotations
@@ -17,13 +19,27 @@ import click
 from .. import ProjectionLearner
 from .._tabular import read_columns
 from ._fit_recording import fit_recording
-from ._shared import OneLineUsage, check_folder, columns, model_options
+from ._progress import Progress
+from ._shared import (
+    OneLineUsage,
+    check_folder,
+    columns,
+    delimiter_option,
+    echo,
+    model_options,
+    quiet_option,
+)
 
 __all__ = ["DEPRECATION_NOTE", "FitCommand", "fit"]
 
 #: Printed on stderr when ``cclearn fit`` is given the old recording form.
 DEPRECATION_NOTE = "note: `cclearn fit --positions` is deprecated; use `cclearn fit-recording`"
 _RECORDING_FLAG = "--velocity-from-positions"
+
+
+def _options(args: Sequence[str]) -> list[str]:
+    """The arguments before a ``--`` (after it, everything is DATA)."""
+    return list(args[: args.index("--")]) if "--" in args else list(args)
 
 
 def _is_recording_form(args: Sequence[str]) -> bool:
@@ -40,7 +56,8 @@ class FitCommand(OneLineUsage):
 
     def make_context(self, info_name, args, parent=None, **extra) -> click.Context:
         if _is_recording_form(args):
-            click.echo(DEPRECATION_NOTE, err=True)
+            if not {"--quiet", "-q"} & set(_options(args)):
+                click.echo(DEPRECATION_NOTE, err=True)
             kept = [arg for arg in args if arg != _RECORDING_FLAG]
             return fit_recording.make_context("fit-recording", kept, parent=parent, **extra)
         return super().make_context(info_name, args, parent=parent, **extra)
@@ -62,17 +79,21 @@ class FitCommand(OneLineUsage):
     callback=columns("--actions"),
     help="Comma-separated action columns (CSV) or arrays (NPZ).",
 )
+@delimiter_option
 @model_options(default_kind="state_dependent")
+@quiet_option
 def fit(
     data: Path,
     states: list[str],
     actions: list[str],
+    delimiter: str | None,
     model_path: Path,
     kind: str,
     n_basis: int,
     n_constraints: int | None,
     method: str,
     seed: int,
+    quiet: bool,
 ) -> None:
     """Fit a model to states and actions in DATA and save it.
 
@@ -80,8 +101,11 @@ def fit(
     the number of constraints found and the rank trace that chose it. For a recording of
     positions (no actions), see 'cclearn fit-recording'.
     """
+    started = time.perf_counter()
     check_folder(model_path)
-    X, U = read_columns(data, states, actions, min_rows=2)
+    X, U = read_columns(data, states, actions, min_rows=2, delimiter=delimiter)
+    progress = Progress.for_rows(X.shape[0], quiet, started)
+    progress.step(f"read {X.shape[0]} rows from {data}")
     model = ProjectionLearner(
         kind=kind,
         n_basis=n_basis,
@@ -90,24 +114,26 @@ def fit(
         random_state=seed,
     )
     tic = time.perf_counter()
-    model.fit(X, U)
+    with progress.library_steps():
+        model.fit(X, U)
     seconds = time.perf_counter() - tic
     model.save(model_path)
+    progress.step(f"done; model saved to {model_path}")
     constraint = model.constraint_
-    click.echo(
+    echo(
         f"fitted on {X.shape[0]} samples ({X.shape[1]} state, {U.shape[1]} action columns) "
         f"in {seconds:.2f} s"
     )
-    click.echo(f"constraints found: {model.n_constraints_}")
+    echo(f"constraints found: {model.n_constraints_}")
     if method == "iterative":
         rule = constraint.rank_rule_
     else:
         rule = "S is the smallest minimiser of 'combined'"
-    click.echo(f"rank trace (objectives for S = 0, 1, ...; {rule}):")
+    echo(f"rank trace (objectives for S = 0, 1, ...; {rule}):")
     names = ("ns", "ts", "combined")
-    click.echo("  S  " + "".join(f"{name:>14}" for name in names))
+    echo("  S  " + "".join(f"{name:>14}" for name in names))
     for s in range(len(constraint.rank_trace_["ns"])):
         values = "".join(f"{constraint.rank_trace_[name][s]:>14.6g}" for name in names)
         mark = "  <- chosen" if s == model.n_constraints_ else ""
-        click.echo(f"  {s:<3}{values}{mark}")
-    click.echo(f"model saved to {model_path}")
+        echo(f"  {s:<3}{values}{mark}")
+    echo(f"model saved to {model_path}")

@@ -2,7 +2,7 @@
 
 The recordings are loaded, cleaned and differentiated by
 :func:`cclearn.recordings.load_recording`; the constraint is learnt from the velocities and
-checked by :func:`cclearn.recordings.validate_surface`.
+checked by :func:`cclearn.recordings.validate_surface`. Progress: see :mod:`._progress`.
 """
 
 from __future__ import annotations
@@ -14,7 +14,17 @@ import click
 import numpy as np
 
 from .. import recordings
-from ._shared import OneLineUsage, check_folder, columns, model_options
+from .._tabular import delimiter_default
+from ._progress import Progress
+from ._shared import (
+    OneLineUsage,
+    check_folder,
+    columns,
+    delimiter_option,
+    echo,
+    model_options,
+    quiet_option,
+)
 
 __all__ = ["fit_recording"]
 
@@ -56,7 +66,9 @@ __all__ = ["fit_recording"]
     metavar="PATH",
     help="Write a 3-D figure of positions, plane and constraint.",
 )
+@delimiter_option
 @model_options(default_kind="state_independent")
+@quiet_option
 def fit_recording(
     data: tuple[Path, ...],
     positions: list[str],
@@ -64,12 +76,14 @@ def fit_recording(
     time_unit: str,
     trajectory_column: str | None,
     figure_path: Path | None,
+    delimiter: str | None,
     model_path: Path,
     kind: str,
     n_basis: int,
     n_constraints: int | None,
     method: str,
     seed: int,
+    quiet: bool,
 ) -> None:
     """Learn the constraint of position recordings in DATA and save it.
 
@@ -84,17 +98,26 @@ def fit_recording(
     if figure_path is not None:
         check_folder(figure_path)
     started = time.perf_counter()
-    recording = recordings.load_recording(
-        list(data),
-        positions,
-        time_column,
-        time_unit=time_unit,
-        trajectory=trajectory_column,
-    )
+    # the recordings loader reads CSV without a delimiter argument: set for the call
+    with delimiter_default(delimiter):
+        recording = recordings.load_recording(
+            list(data),
+            positions,
+            time_column,
+            time_unit=time_unit,
+            trajectory=trajectory_column,
+        )
     report = recording.report
-    click.echo("cleaning:")
+    progress = Progress.for_rows(report.n_rows, quiet, started)
+    progress.step(
+        f"read and cleaned {report.n_rows} rows: {recording.X.shape[0]} moving samples"
+    )
+    echo("cleaning:")
     for line in report.lines():
-        click.echo(f"  {line}")
+        echo(f"  {line}")
+    progress.step(
+        f"fitting the constraint on {recording.X.shape[0]} samples, then the held-out check"
+    )
     validation = recordings.validate_surface(
         recording,
         kind=kind,
@@ -104,13 +127,13 @@ def fit_recording(
         random_state=seed,
     )
     found = validation.fit
-    click.echo(f"constraints found: {found.n_constraints}")
-    click.echo(f"  rule: {found.rule}")
+    echo(f"constraints found: {found.n_constraints}")
+    echo(f"  rule: {found.rule}")
     if np.isfinite(found.noise_energy) and found.noise_energy > 0:
         units = ", ".join(f"{e:.3g}" for e in found.direction_energies / found.noise_energy)
-        click.echo(f"  energy of U along its principal directions, in units of N sigma^2: {units}")
+        echo(f"  energy of U along its principal directions, in units of N sigma^2: {units}")
     normal = ", ".join(f"{c:+.4f}" for c in validation.normal)
-    click.echo(
+    echo(
         f"plane fitted to {recording.positions.shape[0]} cleaned positions: normal "
         f"({normal}), rms distance {validation.plane_rms:.4g}"
     )
@@ -119,15 +142,16 @@ def fit_recording(
         if np.isnan(validation.angle)
         else (f"{validation.angle:.2f} deg")
     )
-    click.echo(f"angle between learnt constraint and plane normal: {angle}")
+    echo(f"angle between learnt constraint and plane normal: {angle}")
     held = validation.heldout_fit
-    click.echo(
+    echo(
         f"held-out NPOE (fit on the first {validation.n_train} samples, tested on the last "
         f"{validation.n_test}; S = {held.n_constraints}): {validation.heldout_npoe:.4g} "
         f"(best constant S = {held.n_constraints} constraint of the test part itself: "
         f"{validation.heldout_floor:.4g})"
     )
     found.model.save(model_path)
+    progress.step(f"done; model saved to {model_path}")
     if figure_path is not None:
         # imported here: matplotlib only when a figure is asked for
         from ..recordings._figure import plot_surface_recording
@@ -141,6 +165,6 @@ def fit_recording(
             figure_path,
             title=f"{', '.join(p.name for p in data)}: S = {found.n_constraints}, angle {angle}",
         )
-        click.echo(f"figure written to {figure_path}")
-    click.echo(f"model ({type(found.model).__name__}) saved to {model_path}")
-    click.echo(f"total {time.perf_counter() - started:.2f} s")
+        echo(f"figure written to {figure_path}")
+    echo(f"model ({type(found.model).__name__}) saved to {model_path}")
+    echo(f"total {time.perf_counter() - started:.2f} s")

@@ -9,7 +9,7 @@ import numpy as np
 
 from .. import load
 from .._tabular import read_columns, write_columns
-from ._shared import CliError, OneLineUsage, check_folder, columns
+from ._shared import CliError, OneLineUsage, check_folder, columns, delimiter_option
 
 __all__ = ["predict"]
 
@@ -32,7 +32,10 @@ __all__ = ["predict"]
     metavar="FILE",
     help="Output: NPZ if FILE ends in .npz, CSV otherwise.",
 )
-def predict(model_path: Path, data: Path, states: list[str], out_path: Path) -> None:
+@delimiter_option
+def predict(
+    model_path: Path, data: Path, states: list[str], out_path: Path, delimiter: str | None
+) -> None:
     """Predict null-space components and projections for states in DATA.
 
     FILE gets columns u_ns_0.. (null-space component) and N_0_0.. (projection,
@@ -46,7 +49,7 @@ def predict(model_path: Path, data: Path, states: list[str], out_path: Path) -> 
             "with a projection, as saved by 'cclearn fit'."
         )
     check_folder(out_path)
-    (X,) = read_columns(data, states)
+    (X,) = read_columns(data, states, delimiter=delimiter)
     if X.shape[1] != model.n_features_in_:
         raise CliError(
             f"the model was fitted on {model.n_features_in_} state column(s); --states gives "

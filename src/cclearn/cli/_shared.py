@@ -5,10 +5,17 @@ too few rows, an invalid parameter, a bad option) ends with one line
 ``cclearn: error: <message>`` on stderr and exit status 2: click's usage errors are caught
 by :class:`OneLineUsage` (each command) and :class:`CommandGroup` (the group), and the
 library's ``ValueError`` and ``OSError`` by :class:`CommandGroup` while a command runs.
+
+A reader that stops early (``cclearn fit ... | head -1``) is not an error: the commands
+print their results with :func:`echo`, which on a broken pipe points stdout at the null
+device and lets the command finish its work (the model is saved); exit status 0, as the
+Python documentation recommends for SIGPIPE.
 """
 
 from __future__ import annotations
 
+import os
+import sys
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -16,7 +23,7 @@ from typing import Any
 import click
 
 from .. import KINDS
-from .._tabular import parse_columns
+from .._tabular import parse_columns, parse_delimiter
 
 __all__ = [
     "CLI_KINDS",
@@ -25,8 +32,11 @@ __all__ = [
     "OneLineUsage",
     "check_folder",
     "columns",
+    "delimiter_option",
+    "echo",
     "make_output_folder",
     "model_options",
+    "quiet_option",
 ]
 
 # kinds that need nothing but data; "selection" also needs a Jacobian function
@@ -77,10 +87,39 @@ class CommandGroup(click.Group):
     def invoke(self, ctx: click.Context) -> Any:
         try:
             return super().invoke(ctx)
+        except BrokenPipeError:  # stdout closed by its reader: not the user's error
+            _discard_stdout()
+            return None
         except click.UsageError as exc:
             raise CliError(exc.format_message()) from None
         except (ValueError, OSError) as exc:
             raise CliError(exc) from None
+
+
+def echo(message: str = "") -> None:
+    """Print one line of results on stdout; once its reader has gone, print nothing more.
+
+    The command goes on (writes its files), and exits with status 0.
+    """
+    try:
+        click.echo(message)
+    except BrokenPipeError:
+        _discard_stdout()
+
+
+def _discard_stdout() -> None:
+    """Point stdout at the null device, so that no later write or the final flush at exit
+    fails again (no "Exception ignored" message)."""
+    try:
+        descriptor = sys.stdout.fileno()
+    except (AttributeError, OSError, ValueError):  # not a file (e.g. captured in a test)
+        sys.stdout = open(os.devnull, "w")  # noqa: SIM115 -- stays open until exit
+        return
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, descriptor)
+    finally:
+        os.close(devnull)
 
 
 def columns(option: str) -> Callable[[click.Context, click.Parameter, str | None], Any]:
@@ -95,6 +134,34 @@ def columns(option: str) -> Callable[[click.Context, click.Parameter, str | None
             raise CliError(exc) from None
 
     return convert
+
+
+def _delimiter(ctx: click.Context, param: click.Parameter, value: str | None) -> str | None:
+    if value is None:
+        return None
+    try:
+        return parse_delimiter(value)
+    except ValueError as exc:
+        raise CliError(exc) from None
+
+
+#: ``--delimiter`` of the commands that read CSV files.
+delimiter_option = click.option(
+    "--delimiter",
+    callback=_delimiter,
+    metavar="[,|;|tab]",
+    help="Field delimiter of CSV data (default: the one of , ; tab in the header line). "
+    "Lines starting with # are comments.",
+)
+
+#: ``--quiet`` of the commands that fit: no progress lines, no notes on stderr.
+quiet_option = click.option(
+    "--quiet",
+    "-q",
+    is_flag=True,
+    help="Print no progress (shown for data over 20,000 rows or on a terminal) and no "
+    "notes on stderr; errors are still reported.",
+)
 
 
 def _kind(ctx: click.Context, param: click.Parameter, value: str) -> str:
