@@ -274,17 +274,24 @@ def test_a_header_with_several_delimiters_asks_for_the_option(tmp_path):
 @pytest.mark.parametrize("given", ["::", "x", ""])
 def test_a_bad_delimiter_option_is_one_line(toy, tmp_path, given):
     result = run("fit", toy["csv"], *FIT, "--delimiter", given, "--out", tmp_path / "m.npz")
-    assert_one_line_error(result, "--delimiter")
+    assert_one_line_error(result, "--delimiter must be ',', ';' or 'tab'")
 
 
 # ------------------------------------------------------------- progress
 STEPS = ("step 1", "step 2", "refinement")
 
 
-def test_a_long_fit_reports_its_steps_and_quiet_silences_them(tmp_path):
+@pytest.fixture(scope="module")
+def long_csv(tmp_path_factory):
+    """Data of 20,001 rows, one more than a fit reports its steps for."""
     data = make_toy(20_001, random_state=0)
-    path = tmp_path / "big.csv"
+    path = tmp_path_factory.mktemp("long") / "big.csv"
     write_csv(path, HEADER, np.hstack([data.X, data.U]).tolist())
+    return path
+
+
+def test_a_long_fit_reports_its_steps_and_quiet_silences_them(long_csv, tmp_path):
+    path = long_csv
     loud = run("fit", path, *FIT, "--out", tmp_path / "a.npz")
     assert loud.returncode == 0, loud.stderr
     lines = loud.stderr.strip().splitlines()
@@ -294,6 +301,21 @@ def test_a_long_fit_reports_its_steps_and_quiet_silences_them(tmp_path):
     quiet = run("fit", path, *FIT, "--out", tmp_path / "b.npz", "--quiet")
     assert quiet.returncode == 0 and quiet.stderr == ""
     assert quiet.stdout.splitlines()[1:] == loud.stdout.replace("a.npz", "b.npz").splitlines()[1:]
+
+
+def test_a_long_fit_into_a_reader_of_one_line_of_stdout_and_stderr(long_csv, tmp_path):
+    """``cclearn fit BIG ... 2>&1 | head -1``: the progress lines meet the broken pipe."""
+    model = tmp_path / "m.npz"
+    process = subprocess.Popen(
+        [sys.executable, "-m", "cclearn.cli", "fit", long_csv, *FIT, "--out", model],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    assert "read 20001 rows" in process.stdout.readline()
+    process.stdout.close()
+    assert process.wait(timeout=120) == 0
+    assert cclearn.load(model).n_constraints_ == 1
 
 
 def test_a_short_fit_is_silent_on_stderr(toy, tmp_path):

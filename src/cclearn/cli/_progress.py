@@ -19,6 +19,8 @@ from collections.abc import Iterator
 
 import click
 
+from ._shared import discard_stream
+
 __all__ = ["LONG_FIT_ROWS", "Progress"]
 
 #: More data rows than this make a fit long enough to report its steps.
@@ -47,9 +49,18 @@ class Progress:
         return cls(shown, started)
 
     def step(self, text: str) -> None:
-        """Print ``[seconds s] text`` on stderr (if shown)."""
-        if self.shown:
+        """Print ``[seconds s] text`` on stderr (if shown).
+
+        If stderr's reader has gone (``cclearn fit ... 2>&1 | head -1``), nothing more is
+        shown and the fit goes on: progress is never a reason to stop.
+        """
+        if not self.shown:
+            return
+        try:
             click.echo(f"[{time.perf_counter() - self.started:7.1f} s] {text}", err=True)
+        except BrokenPipeError:
+            self.shown = False
+            discard_stream(sys.stderr)
 
     @contextlib.contextmanager
     def library_steps(self) -> Iterator[None]:

@@ -33,6 +33,7 @@ __all__ = [
     "check_folder",
     "columns",
     "delimiter_option",
+    "discard_stream",
     "echo",
     "make_output_folder",
     "model_options",
@@ -88,7 +89,7 @@ class CommandGroup(click.Group):
         try:
             return super().invoke(ctx)
         except BrokenPipeError:  # stdout closed by its reader: not the user's error
-            _discard_stdout()
+            discard_stream(sys.stdout)
             return None
         except click.UsageError as exc:
             raise CliError(exc.format_message()) from None
@@ -104,16 +105,17 @@ def echo(message: str = "") -> None:
     try:
         click.echo(message)
     except BrokenPipeError:
-        _discard_stdout()
+        discard_stream(sys.stdout)
 
 
-def _discard_stdout() -> None:
-    """Point stdout at the null device, so that no later write or the final flush at exit
-    fails again (no "Exception ignored" message)."""
+def discard_stream(stream) -> None:
+    """Point the file descriptor of ``stream`` (stdout or stderr, whose reader has gone)
+    at the null device, so that no later write, nor the final flush at exit, fails again
+    (no "Exception ignored" message). A stream without a descriptor (captured in a test)
+    is left alone."""
     try:
-        descriptor = sys.stdout.fileno()
-    except (AttributeError, OSError, ValueError):  # not a file (e.g. captured in a test)
-        sys.stdout = open(os.devnull, "w")  # noqa: SIM115 -- stays open until exit
+        descriptor = stream.fileno()
+    except (AttributeError, OSError, ValueError):
         return
     devnull = os.open(os.devnull, os.O_WRONLY)
     try:
