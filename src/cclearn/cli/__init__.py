@@ -4,9 +4,11 @@
 It sits on top of the library and adds no learning of its own: one module per command
 (:mod:`._demo`, :mod:`._fit`, :mod:`._fit_recording`, :mod:`._predict`,
 :mod:`._reproduce`), and in :mod:`._shared` what they share: the option parsing and the
-error handling. Every failure the user can cause (a missing file, an unknown column, a
-non-numeric cell, too few rows, an invalid parameter) ends with one line
-``cclearn: error: <message>`` on stderr and exit status 2.
+error handling, and in :mod:`._progress` the step lines of long fits. Every failure the
+user can cause (a missing file, a file that is not a model, an unknown column, a bad cell,
+named ``FILE:LINE:COLUMN``, too few rows, an invalid parameter) ends with one line
+``cclearn: error: <message>`` on stderr and exit status 2; a reader closing the output
+early is no failure (exit status 0).
 """
 
 from __future__ import annotations

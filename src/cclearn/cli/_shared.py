@@ -88,7 +88,9 @@ class CommandGroup(click.Group):
     def invoke(self, ctx: click.Context) -> Any:
         try:
             return super().invoke(ctx)
-        except BrokenPipeError:  # stdout closed by its reader: not the user's error
+        except BrokenPipeError:
+            # stdout closed by its reader, at a line not printed with echo: predict, demo
+            # and reproduce print so only once their files are written
             discard_stream(sys.stdout)
             return None
         except click.UsageError as exc:
