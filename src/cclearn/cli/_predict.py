@@ -9,7 +9,6 @@ outputs by position, as before.
 
 from __future__ import annotations
 
-import csv
 from pathlib import Path
 
 import click
@@ -19,8 +18,8 @@ from numpy.typing import NDArray
 from .. import load
 from .._atomic import atomic_output
 from .._base import named
-from .._tabular import read_columns, resolve_columns, write_columns
-from ._shared import CliError, OneLineUsage, check_folder, columns
+from .._tabular import read_columns, write_columns
+from ._shared import CliError, OneLineUsage, check_folder, columns, delimiter_option
 
 __all__ = ["predict"]
 
@@ -28,16 +27,11 @@ __all__ = ["predict"]
 _NPZ_ARRAYS = ("u_ns", "u_ts", "N", "action_names", "state_names")
 
 
-def _has_columns(path: Path, names: list[str]) -> bool:
-    """Whether DATA holds every one of ``names`` (CSV header or NPZ arrays)."""
+def _has_columns(path: Path, names: list[str], delimiter: str | None) -> bool:
+    """Whether DATA holds every one of ``names`` (CSV header or NPZ arrays) as numbers."""
     try:
-        if path.suffix.lower() == ".npz":
-            with np.load(path, allow_pickle=False) as archive:
-                return set(names) <= set(archive.files)
-        with open(path, newline="", encoding="utf-8-sig") as stream:
-            header = [name.strip() for name in next(csv.reader(stream), [])]
-        resolve_columns(header, names, path)
-    except (OSError, ValueError, UnicodeDecodeError, csv.Error):
+        read_columns(path, names, delimiter=delimiter)
+    except (OSError, ValueError):
         return False  # unreadable files are reported when the states are read
     return True
 
@@ -81,6 +75,7 @@ def _write_npz(path: Path, arrays: dict[str, NDArray]) -> None:
     metavar="FILE",
     help="Output: NPZ if FILE ends in .npz, CSV otherwise.",
 )
+@delimiter_option
 def predict(
     model_path: Path,
     data: Path,
@@ -88,6 +83,7 @@ def predict(
     actions: list[str] | None,
     keep: list[str] | None,
     out_path: Path,
+    delimiter: str | None,
 ) -> None:
     """Predict null-space components and projections for states in DATA.
 
@@ -123,10 +119,10 @@ def predict(
         )
     if actions is None and has_null_space and fitted_actions is not None:
         candidates = [str(name) for name in fitted_actions]
-        actions = candidates if _has_columns(data, candidates) else None
+        actions = candidates if _has_columns(data, candidates, delimiter) else None
     keep = keep or []
     groups = [states] + ([actions] if actions else []) + ([keep] if keep else [])
-    matrices = read_columns(data, *groups)
+    matrices = read_columns(data, *groups, delimiter=delimiter)
     X = matrices[0]
     if X.shape[1] != model.n_features_in_:
         raise CliError(
