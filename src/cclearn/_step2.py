@@ -246,7 +246,8 @@ def warn_if_unidentifiable(
             "demonstrations, as if b = 0. Eq. (9) learn-n-with-tasks then has no task term to "
             "reward a constraint. For data with b = 0, fit the constraint on U alone without "
             "U_ts (ConstraintModel(...).fit(X, U) or ClosedFormConstraint, with tol set from "
-            "the noise level, as `cclearn fit --positions` does), or give n_constraints."
+            "the noise level; on the command line `cclearn fit --no-task-part`), or give "
+            "n_constraints."
         )
     else:
         reason = "task part fixed by the state"

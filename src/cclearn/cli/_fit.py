@@ -11,12 +11,18 @@ Progress: see :mod:`._progress`.
 from __future__ import annotations
 
 import time
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 
 import click
 
-from .. import ProjectionLearner
+from .. import (
+    ClosedFormConstraint,
+    ConstraintModel,
+    IdentifiabilityWarning,
+    ProjectionLearner,
+)
 from .._base import named
 from .._tabular import read_columns
 from ._fit_recording import fit_recording
@@ -52,6 +58,15 @@ def _is_recording_form(args: Sequence[str]) -> bool:
     return False
 
 
+def _constraint_model(kind, n_basis, n_constraints, method, tol, seed):
+    """Step 2 alone, for actions without a task part (``--no-task-part``)."""
+    if method == "closed_form":
+        return ClosedFormConstraint(
+            kind, n_basis, n_constraints=n_constraints, tol=tol, random_state=seed
+        )
+    return ConstraintModel(kind, n_basis, n_constraints=n_constraints, tol=tol, random_state=seed)
+
+
 class FitCommand(OneLineUsage):
     """``cclearn fit``, which passes the old recording form on to ``fit-recording``."""
 
@@ -82,6 +97,21 @@ class FitCommand(OneLineUsage):
 )
 @delimiter_option
 @model_options(default_kind="state_dependent")
+@click.option(
+    "--no-task-part",
+    is_flag=True,
+    help="The actions have no task part (b = 0: u = N π, e.g. measured velocities of a "
+    "motion that only the constraint shapes): fit the constraint to them directly, "
+    "without step 1.",
+)
+@click.option(
+    "--tol",
+    type=click.FloatRange(min=0, min_open=True),
+    default=1e-2,
+    show_default=True,
+    help="Rank tolerance of step 2. With --no-task-part: above the share of the action "
+    "energy that noise puts along one direction.",
+)
 @quiet_option
 def fit(
     data: Path,
@@ -94,6 +124,8 @@ def fit(
     n_constraints: int | None,
     method: str,
     seed: int,
+    no_task_part: bool,
+    tol: float,
     quiet: bool,
 ) -> None:
     """Fit a model to states and actions in DATA and save it.
@@ -101,30 +133,48 @@ def fit(
     DATA is CSV with a header row (columns by name) or NPZ (arrays by name). Printed are
     the number of constraints found and the rank trace that chose it. For a recording of
     positions (no actions), see 'cclearn fit-recording'.
+
+    What the data must hold: the task part of the actions must vary between
+    demonstrations through the same states (e.g. a target drawn per demonstration). A
+    task part that is one fixed function of the state cannot be told from null-space
+    motion (S = 0 comes out, with a warning). Actions with no task part at all (b = 0)
+    need --no-task-part.
     """
     started = time.perf_counter()
     check_folder(model_path)
     X, U = read_columns(data, states, actions, min_rows=2, delimiter=delimiter)
     progress = Progress.for_rows(X.shape[0], quiet, started)
     progress.step(f"read {X.shape[0]} rows from {data}")
-    model = ProjectionLearner(
-        kind=kind,
-        n_basis=n_basis,
-        n_constraints=n_constraints,
-        method=method,
-        random_state=seed,
-    )
+    if no_task_part:
+        model = _constraint_model(kind, n_basis, n_constraints, method, tol, seed)
+    else:
+        model = ProjectionLearner(
+            kind=kind,
+            n_basis=n_basis,
+            n_constraints=n_constraints,
+            method=method,
+            tol=tol,
+            random_state=seed,
+        )
     tic = time.perf_counter()
-    with progress.library_steps():
+    with progress.library_steps(), warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", IdentifiabilityWarning)
         # the model remembers the column names
         model.fit(named(X, states), named(U, actions))
+    for warning in caught:
+        if issubclass(warning.category, IdentifiabilityWarning):
+            click.echo(f"cclearn: warning: {warning.message}", err=True)
+        else:
+            warnings.warn_explicit(
+                warning.message, warning.category, warning.filename, warning.lineno
+            )
     seconds = time.perf_counter() - tic
     model.save(model_path)
     progress.step(f"done; model saved to {model_path}")
-    constraint = model.constraint_
+    constraint = model if no_task_part else model.constraint_
     echo(
         f"fitted on {X.shape[0]} samples ({X.shape[1]} state, {U.shape[1]} action columns) "
-        f"in {seconds:.2f} s"
+        f"in {seconds:.2f} s" + (" as null-space motion (b = 0)" if no_task_part else "")
     )
     echo(f"constraints found: {model.n_constraints_}")
     if method == "iterative":
