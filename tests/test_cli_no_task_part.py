@@ -55,6 +55,9 @@ def test_no_task_part_fits_the_constraint_to_the_actions(b0, tmp_path, method, m
     model = cclearn.load(tmp_path / "m.npz")
     assert type(model).__name__ == model_class
     assert list(model.feature_names_in_) == ["x", "y", "z"]
+    # the rule printed is the one that chose S, and it is saved with the model
+    assert "rises by at most" in model.rank_rule_
+    assert model.rank_rule_ in run.stdout
     rows = model.predict_constraint(data.X[:5])
     assert np.max(subspace_distance(data.A[:5], rows)) < 1e-6
 

@@ -166,7 +166,10 @@ class ClosedFormConstraint(ConstraintPredictions, ActionEstimator):
         Values of ``"ns"``, ``"ts"`` and ``"combined"`` objectives on the training data
         for S' = 0, 1, …, S_max rows.
     rank_scale_ : float
-        Σ‖ũ_ns‖² + Σ‖ũ_ts‖², the unit of ``tol``.
+        The unit of ``tol``: Σ‖ũ_ts^⊥‖² under the task-variation rule, else
+        Σ‖ũ_ns‖² + Σ‖ũ_ts‖².
+    rank_rule_ : str
+        The rule that chose S, in words.
     n_iter_ : int
         Always 0: the fit is a direct (closed-form) solve.
     stop_reason_ : str
@@ -277,7 +280,9 @@ class ClosedFormConstraint(ConstraintPredictions, ActionEstimator):
         with single_threaded_blas():
             rows = self._nested_rows(kind, regressors, s_max)
         trace = _objective_trace(rows, U_ns, variation)
-        n_constraints, scale = self._choose_rank(kind, trace, variation, energy_ns, energy_ts)
+        n_constraints, scale, self.rank_rule_ = self._choose_rank(
+            kind, trace, variation, energy_ns, energy_ts
+        )
         self.identifiability_ = None
         if self.n_constraints is None and U_ts is not None and kind.splits_task_part:
             self.identifiability_ = warn_if_unidentifiable(
@@ -292,27 +297,36 @@ class ClosedFormConstraint(ConstraintPredictions, ActionEstimator):
         self.n_iter_, self.stop_reason_ = 0, "closed_form"
         return self
 
-    def _choose_rank(self, kind, trace, U_ts, energy_ns, energy_ts) -> tuple[int, float]:
-        """S from the objectives of the nested rows (see the module notes), and the unit of
-        ``tol`` used (``rank_scale_``).
+    def _choose_rank(self, kind, trace, U_ts, energy_ns, energy_ts) -> tuple[int, float, str]:
+        """S from the objectives of the nested rows (see the module notes), the unit of
+        ``tol`` used (``rank_scale_``) and the rule in words (``rank_rule_``).
 
         ``U_ts`` is the task variation ũ_ts^⊥ (raw ũ_ts for a kind that does not split
         it), None without a task part; ``trace`` holds S' = 0 … S_max.
         """
         scale = energy_ns + energy_ts
         if self.n_constraints is not None:
-            return int(self.n_constraints), scale
+            return int(self.n_constraints), scale, "S given (n_constraints)"
         if U_ts is not None and not kind.splits_task_part:
             combined = trace["combined"]
-            return int(np.flatnonzero(combined <= combined.min() + _TIE * scale)[0]), scale
+            chosen = int(np.flatnonzero(combined <= combined.min() + _TIE * scale)[0])
+            return chosen, scale, "S is the smallest minimiser of 'combined'"
         if U_ts is not None:
             # a row is kept while it lowers eq. (9) learn-n-with-tasks by more than tol
             # times the task variation Σ‖ũ_ts^⊥‖² (ConstraintModel's rule)
             variation = float(np.sum(U_ts**2))
             falls = np.diff(trace["combined"]) < -self.tol * variation - _TIE * scale
-            return (int(np.argmin(falls)) if not falls.all() else len(falls)), variation
+            rule = (
+                "a row is kept while it lowers 'combined' by more than "
+                f"{self.tol * variation:.4g} (tol x the task variation)"
+            )
+            return (int(np.argmin(falls)) if not falls.all() else len(falls)), variation, rule
         growth = np.diff(trace["ns"]) > self.tol * energy_ns
-        return (int(np.argmax(growth)) if growth.any() else len(growth)), scale
+        rule = (
+            f"a row is kept while 'ns' rises by at most {self.tol * energy_ns:.4g} "
+            "(tol x the null-space energy)"
+        )
+        return (int(np.argmax(growth)) if growth.any() else len(growth)), scale, rule
 
     def _candidates(self, kind: ConstraintKind, regressors, U_ns, U_ts, energy_ns, shape):
         """Candidate rows (K, *shape) best first, their weights (K,) and the spectrum."""
@@ -401,6 +415,7 @@ class ClosedFormConstraint(ConstraintPredictions, ActionEstimator):
             "scalars": {
                 "n_constraints_": int(self.n_constraints_),
                 "rank_scale_": float(self.rank_scale_),
+                "rank_rule_": self.rank_rule_,
                 "identifiability_": self.identifiability_,
                 "n_features_in_": int(self.n_features_in_),
                 "n_action_": int(self.n_action_),
@@ -416,6 +431,8 @@ class ClosedFormConstraint(ConstraintPredictions, ActionEstimator):
         self.component_weights_ = arrays[prefix + "component_weights"]
         self.n_iter_, self.stop_reason_ = 0, "closed_form"
         self.spectrum_ = arrays[prefix + "spectrum"]
+        if not hasattr(self, "rank_rule_"):  # files written before it was recorded
+            self.rank_rule_ = "not recorded in this file"
         self.rank_trace_ = {
             name: arrays[prefix + "rank_trace/" + name] for name in ("ns", "ts", "combined")
         }

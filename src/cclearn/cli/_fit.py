@@ -177,11 +177,7 @@ def fit(
         f"in {seconds:.2f} s" + (" as null-space motion (b = 0)" if no_task_part else "")
     )
     echo(f"constraints found: {model.n_constraints_}")
-    if method == "iterative":
-        rule = constraint.rank_rule_
-    else:
-        rule = "S is the smallest minimiser of 'combined'"
-    echo(f"rank trace (objectives for S = 0, 1, ...; {rule}):")
+    echo(f"rank trace (objectives for S = 0, 1, ...; {constraint.rank_rule_}):")
     names = ("ns", "ts", "combined")
     echo("  S  " + "".join(f"{name:>14}" for name in names))
     for s in range(len(constraint.rank_trace_["ns"])):
