@@ -38,6 +38,7 @@ __all__ = [
     "parse_delimiter",
     "read_columns",
     "read_csv_table",
+    "read_header",
     "resolve_columns",
     "write_columns",
 ]
@@ -242,23 +243,11 @@ def read_csv_table(
         finite number.
     """
     path = Path(path)
-    if delimiter is None:
-        delimiter = _DELIMITER.get()
     chunks: list[NDArray[np.float64]] = []
     try:
         with open(path, newline="", encoding="utf-8-sig") as stream:
             lines = _Lines(stream)
-            text = iter(lines)
-            first = next((line for line in text if line.strip()), None)
-            if first is None:
-                raise ValueError(
-                    f"{path}: empty (no header row: only blank or comment lines, if any); "
-                    "expected a header row of column names."
-                )
-            if delimiter is None:
-                delimiter = _detect_delimiter(first, f"{path}:{lines.number}")
-            reader = csv.reader(itertools.chain([first], text), delimiter=delimiter)
-            header = [name.strip() for name in next(reader)]
+            reader, header, delimiter = _open_table(path, lines, delimiter)
             try:
                 indices = resolve_columns(header, columns, path)
             except ValueError:
@@ -294,6 +283,50 @@ def read_csv_table(
     if not chunks:
         return np.zeros((0, len(columns)))
     return chunks[0] if len(chunks) == 1 else np.concatenate(chunks)
+
+
+def read_header(path: str | os.PathLike, delimiter: str | None = None) -> list[str]:
+    """The column names of a CSV file (its header row, found as :func:`read_csv_table`
+    finds it) or the array names of an NPZ archive, without reading the data.
+
+    Raises
+    ------
+    ValueError
+        If the file is missing, empty or not UTF-8 text or valid CSV.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ValueError(f"no such data file: {str(path)!r}.")
+    if _is_npz(path):
+        with np.load(path, allow_pickle=False) as archive:
+            return list(archive.files)
+    try:
+        with open(path, newline="", encoding="utf-8-sig") as stream:
+            lines = _Lines(stream)
+            return _open_table(path, lines, delimiter)[1]
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"{path}: not a UTF-8 text (CSV) file: {exc}") from None
+    except csv.Error as exc:
+        raise ValueError(f"{path}: not valid CSV: {exc}") from None
+
+
+def _open_table(path: Path, lines, delimiter: str | None):
+    """A csv reader past the header of an open file, the header and the delimiter used
+    (given, set by :func:`delimiter_default`, or detected from the header line)."""
+    if delimiter is None:
+        delimiter = _DELIMITER.get()
+    text = iter(lines)
+    first = next((line for line in text if line.strip()), None)
+    if first is None:
+        raise ValueError(
+            f"{path}: empty (no header row: only blank or comment lines, if any); "
+            "expected a header row of column names."
+        )
+    if delimiter is None:
+        delimiter = _detect_delimiter(first, f"{path}:{lines.number}")
+    reader = csv.reader(itertools.chain([first], text), delimiter=delimiter)
+    header = [name.strip() for name in next(reader)]
+    return reader, header, delimiter
 
 
 def _is_number(text: str) -> bool:

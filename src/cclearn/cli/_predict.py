@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 from .. import load
 from .._atomic import atomic_output
 from .._base import named
-from .._tabular import read_columns, write_columns
+from .._tabular import read_columns, read_header, resolve_columns, write_columns
 from ._shared import CliError, OneLineUsage, check_folder, columns, delimiter_option
 
 __all__ = ["predict"]
@@ -28,9 +28,12 @@ _NPZ_ARRAYS = ("u_ns", "u_ts", "N", "action_names", "state_names")
 
 
 def _has_columns(path: Path, names: list[str], delimiter: str | None) -> bool:
-    """Whether DATA holds every one of ``names`` (CSV header or NPZ arrays) as numbers."""
+    """Whether DATA's header (CSV) or arrays (NPZ) hold every one of ``names``."""
     try:
-        read_columns(path, names, delimiter=delimiter)
+        header = read_header(path, delimiter)
+        if path.suffix.lower() == ".npz":
+            return set(names) <= set(header)
+        resolve_columns(header, names, path)
     except (OSError, ValueError):
         return False  # unreadable files are reported when the states are read
     return True
