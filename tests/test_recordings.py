@@ -329,14 +329,16 @@ def test_surface_is_learnt_from_a_noisy_synthetic_recording(tmp_path):
 def test_fit_surface_rule_and_fixed_s():
     t, P = surface_recording(n=1000, noise=5e-4)
     estimate = recordings.estimate_velocity(t, P)
-    fit = recordings.fit_surface(P, estimate.velocities, estimate.difference_noise)
+    fit = recordings.fit_surface(P, estimate.velocities, estimate.difference_noise, rule="noise")
     assert fit.n_constraints == 1 and "10 x N sigma^2" in fit.rule
     ratios = fit.direction_energies / fit.noise_energy
     assert ratios[0] < 10 < ratios[1]  # the rule's margin is visible
     fixed = recordings.fit_surface(P, estimate.velocities, n_constraints=2)
     assert fixed.n_constraints == 2 and fixed.rule == "S = 2 given"
     with pytest.raises(ValueError, match="noise"):
-        recordings.fit_surface(P, estimate.velocities)
+        recordings.fit_surface(P, estimate.velocities, rule="noise")
+    with pytest.raises(ValueError, match="rule"):
+        recordings.fit_surface(P, estimate.velocities, rule="gap")
     with pytest.raises(ValueError, match="kind"):
         recordings.fit_surface(P, estimate.velocities, 1.0, kind="selection")
 
@@ -390,8 +392,9 @@ def test_the_package_exports_its_names_and_each_module_declares_its_own():
     import importlib
 
     assert sorted(recordings.__all__) == sorted(
-        ["CleaningReport", "Recording", "SurfaceFit", "SurfaceValidation", "VelocityEstimate",
-         "TIME_UNITS", "constraint_angle", "estimate_velocity", "fit_surface",
+        ["CleaningReport", "HELDOUT_SHARE", "QuadricSurface", "Recording", "SurfaceFit",
+         "SurfaceValidation", "VelocityEstimate", "TIME_UNITS", "constraint_angle",
+         "estimate_velocity", "fit_quadric", "fit_surface", "heldout_shares",
          "load_recording", "plane_normal", "to_seconds", "validate_surface"]
     )  # fmt: skip
     modules = ["_reading", "_cleaning", "_velocity", "_loading", "_report", "_geometry",

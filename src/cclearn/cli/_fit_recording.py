@@ -8,12 +8,14 @@ checked by :func:`cclearn.recordings.validate_surface`. Progress: see :mod:`._pr
 from __future__ import annotations
 
 import time
+import warnings
 from pathlib import Path
 
 import click
 import numpy as np
 
 from .. import recordings
+from .._step2 import IdentifiabilityWarning
 from .._tabular import delimiter_default
 from ._progress import Progress
 from ._shared import (
@@ -66,6 +68,21 @@ __all__ = ["fit_recording"]
     metavar="PATH",
     help="Write a 3-D figure of positions, plane and constraint.",
 )
+@click.option(
+    "--rule",
+    type=click.Choice(["heldout", "noise"]),
+    default="heldout",
+    show_default=True,
+    help="How S is chosen: held-out share of the motion along each constraint (scale-free), "
+    "or a tolerance tied to the raw-difference noise.",
+)
+@click.option(
+    "--share",
+    type=click.FloatRange(min=0, max=1, min_open=True),
+    default=recordings.HELDOUT_SHARE,
+    show_default=True,
+    help="--rule heldout: keep a constraint while its held-out share is at most this.",
+)
 @delimiter_option
 @model_options(default_kind="state_independent")
 @quiet_option
@@ -76,6 +93,8 @@ def fit_recording(
     time_unit: str,
     trajectory_column: str | None,
     figure_path: Path | None,
+    rule: str,
+    share: float,
     delimiter: str | None,
     model_path: Path,
     kind: str,
@@ -91,8 +110,9 @@ def fit_recording(
     task part (e.g. a fingertip sliding on a surface). They are cleaned (glitches repaired
     or dropped, stationary parts dropped), differentiated (Savitzky-Golay) and a constraint
     model is fitted to the velocities; printed are the cleaning report, S and the rule that
-    chose it, the angle to a plane fitted to the positions and a held-out NPOE (fit on the
-    first 70 %, test on the rest).
+    chose it, the median angles to the normals of a plane and of a quadric fitted to the
+    positions (on a curved surface use --kind state_dependent and read the quadric's) and a
+    held-out NPOE (fit on the first 70 %, test on the rest).
     """
     check_folder(model_path)
     if figure_path is not None:
@@ -116,14 +136,26 @@ def fit_recording(
     progress.step(
         f"fitting the constraint on {recording.X.shape[0]} samples, then the held-out check"
     )
-    validation = recordings.validate_surface(
-        recording,
-        kind=kind,
-        n_constraints=n_constraints,
-        n_basis=n_basis,
-        method=method,
-        random_state=seed,
-    )
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", IdentifiabilityWarning)
+        validation = recordings.validate_surface(
+            recording,
+            kind=kind,
+            n_constraints=n_constraints,
+            rule=rule,
+            share=share,
+            n_basis=n_basis,
+            method=method,
+            random_state=seed,
+        )
+    margins = [w for w in caught if issubclass(w.category, IdentifiabilityWarning)]
+    for warning in margins[:1]:  # the full fit's; the held-out fit's may repeat it
+        click.echo(f"cclearn: warning: {warning.message}", err=True)
+    for warning in caught:
+        if warning not in margins:
+            warnings.warn_explicit(
+                warning.message, warning.category, warning.filename, warning.lineno
+            )
     found = validation.fit
     echo(f"constraints found: {found.n_constraints}")
     echo(f"  rule: {found.rule}")
@@ -141,6 +173,12 @@ def fit_recording(
         else (f"{validation.angle:.2f} deg")
     )
     echo(f"angle between learnt constraint and plane normal: {angle}")
+    quadric = validation.quadric
+    if not np.isnan(validation.quadric_angle):
+        echo(
+            f"quadric fitted to the positions (rms distance {quadric.rms:.4g}): median angle "
+            f"between learnt constraint and its normals {validation.quadric_angle:.2f} deg"
+        )
     held = validation.heldout_fit
     echo(
         f"held-out NPOE (fit on the first {validation.n_train} samples, tested on the last "
@@ -154,14 +192,17 @@ def fit_recording(
         # imported here: matplotlib only when a figure is asked for
         from ..recordings._figure import plot_surface_recording
 
-        rows = found.model.predict_constraint(recording.X[:1])[0]
         plot_surface_recording(
             recording.positions,
             validation.normal,
             validation.centre,
-            rows,
+            found.model,
             figure_path,
-            title=f"{', '.join(p.name for p in data)}: S = {found.n_constraints}, angle {angle}",
+            quadric=quadric,
+            title=(
+                f"{', '.join(p.name for p in data)}: S = {found.n_constraints}; from the plane "
+                f"normal {angle}, from the quadric's {validation.quadric_angle:.2f} deg"
+            ),
         )
         echo(f"figure written to {figure_path}")
     echo(f"model ({type(found.model).__name__}) saved to {model_path}")

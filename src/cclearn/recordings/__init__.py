@@ -34,9 +34,9 @@ Loading (:func:`load_recording`, in :mod:`._loading`) does, per file and traject
 What was touched and why is counted in a :class:`CleaningReport`.
 
 Learning (:func:`fit_surface`, in :mod:`._surface`) chooses the number of constraints S
-from the noise level (see there), and :func:`validate_surface` gives the two checks
-available without ground truth: the angle to the normal of a plane fitted to the
-positions, and a held-out NPOE.
+by a held-out rule (a constraint must hold on motion it was not fitted to; see there), and
+:func:`validate_surface` gives the checks available without ground truth: the angles to
+the normals of a plane and of a quadric fitted to the positions, and a held-out NPOE.
 
 Each private module does one job:
 
@@ -48,21 +48,30 @@ module                 job                                                      
 :mod:`._velocity`      Savitzky–Golay differentiation and the noise it leaves         6
 :mod:`._loading`       :func:`load_recording`: the steps in order, stationary parts   7
 :mod:`._report`        :class:`CleaningReport`
-:mod:`._geometry`      :func:`plane_normal`, :func:`constraint_angle`
+:mod:`._geometry`      planes and quadrics through positions, angles
 :mod:`._surface`       :func:`fit_surface`, :func:`validate_surface`
 :mod:`._figure`        the 3-D figure of ``cclearn fit-recording --figure``
 =====================  ============================================================  =====
 """
 
-from ._geometry import constraint_angle, plane_normal
+from ._geometry import QuadricSurface, constraint_angle, fit_quadric, plane_normal
 from ._loading import Recording, load_recording
 from ._reading import TIME_UNITS, to_seconds
 from ._report import CleaningReport
-from ._surface import SurfaceFit, SurfaceValidation, fit_surface, validate_surface
+from ._surface import (
+    HELDOUT_SHARE,
+    SurfaceFit,
+    SurfaceValidation,
+    fit_surface,
+    heldout_shares,
+    validate_surface,
+)
 from ._velocity import VelocityEstimate, estimate_velocity
 
 __all__ = [
+    "HELDOUT_SHARE",
     "CleaningReport",
+    "QuadricSurface",
     "Recording",
     "SurfaceFit",
     "SurfaceValidation",
@@ -70,7 +79,9 @@ __all__ = [
     "TIME_UNITS",
     "constraint_angle",
     "estimate_velocity",
+    "fit_quadric",
     "fit_surface",
+    "heldout_shares",
     "load_recording",
     "plane_normal",
     "to_seconds",

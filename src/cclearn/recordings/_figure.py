@@ -16,13 +16,15 @@ def plot_surface_recording(
     positions: ArrayLike,
     normal: ArrayLike,
     centre: ArrayLike,
-    constraints: ArrayLike,
+    constraints,
     path: str | os.PathLike,
     *,
+    quadric=None,
     title: str | None = None,
 ) -> None:
     """A recording under a surface constraint in 3-D: the cleaned positions, the plane
-    fitted to them and its normal, and the learnt constraint vector(s).
+    fitted to them and its normal, the quadric fitted to them and its normals, and the
+    learnt constraint.
 
     Parameters
     ----------
@@ -30,14 +32,26 @@ def plot_surface_recording(
         Cleaned positions, drawn as a thin path.
     normal, centre : array-like of shape (3,)
         The fitted plane (e.g. from :func:`cclearn.recordings.plane_normal`).
-    constraints : array-like of shape (S, 3)
+    constraints : array-like of shape (S, 3), or a fitted constraint model
         Learnt constraint vectors (rows of Ã), drawn as arrows from the centre; S may
-        be 0.
+        be 0. A model with ``kind="state_dependent"`` is drawn as its first constraint
+        vector at 12 positions along the path, beside the quadric's normals there.
     path : str or path-like
         Output file.
+    quadric : QuadricSurface, optional
+        Drawn as a wireframe (see :func:`cclearn.recordings.fit_quadric`).
     title : str, optional
     """
     P = np.asarray(positions, dtype=np.float64)
+    along = None  # (points, learnt rows) for a state-dependent model
+    if hasattr(constraints, "predict_constraint"):
+        model = constraints
+        if getattr(model, "kind", None) == "state_dependent" and model.n_constraints_ > 0:
+            picks = P[np.linspace(0, P.shape[0] - 1, 12).astype(int)]
+            along = (picks, model.predict_constraint(picks)[:, 0])
+            constraints = np.zeros((0, 3))
+        else:
+            constraints = model.predict_constraint(P[:1])[0]
     normal = np.asarray(normal, dtype=np.float64).ravel()
     centre = np.asarray(centre, dtype=np.float64).ravel()
     rows = np.asarray(constraints, dtype=np.float64)
@@ -67,6 +81,32 @@ def plot_surface_recording(
         patch[..., 0], patch[..., 1], patch[..., 2], color="grey", alpha=0.25, linewidth=0
     )
     axis.quiver(*centre, *(length * normal), color="black", linewidth=2.0, label="plane normal")
+    if quadric is not None:
+        local_q = quadric.local(P)[:, :2]
+        qlo, qhi = local_q.min(axis=0), local_q.max(axis=0)
+        a, b = np.meshgrid(np.linspace(qlo[0], qhi[0], 9), np.linspace(qlo[1], qhi[1], 9))
+        grid = quadric.surface(a, b)
+        axis.plot_wireframe(
+            grid[..., 0], grid[..., 1], grid[..., 2], color="tab:green", linewidth=0.5,
+            alpha=0.6, label="fitted quadric",
+        )  # fmt: skip
+    if along is not None:
+        picks, learnt = along
+        scale = 0.4 * length
+        learnt = learnt / np.linalg.norm(learnt, axis=1, keepdims=True)
+        if quadric is not None:
+            reference = quadric.normals(picks)
+            axis.quiver(
+                *picks.T, *(scale * reference).T, color="tab:green", linewidth=1.2,
+                label="quadric normals",
+            )  # fmt: skip
+        else:
+            reference = np.broadcast_to(normal, learnt.shape)
+        signs = np.where(np.sum(learnt * reference, axis=1) < 0, -1.0, 1.0)[:, None]
+        axis.quiver(
+            *picks.T, *(scale * signs * learnt).T, color="red", linewidth=1.2,
+            linestyle="--", label="learnt constraint",
+        )  # fmt: skip
     for s, row in enumerate(rows):
         unit = row / np.linalg.norm(row)
         unit = unit * (np.sign(unit @ normal) or 1.0)  # a constraint has no sign

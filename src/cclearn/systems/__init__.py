@@ -1,4 +1,5 @@
-"""Simulated constrained systems with ground truth (Lin & Howard, §4.2-4.3)."""
+"""Simulated constrained systems with ground truth (Lin & Howard, §4.2-4.3), and simulated
+tracker recordings on known surfaces (:mod:`.recording`)."""
 
 from ._dataset import ConstrainedDataset
 from .arm import (
@@ -10,6 +11,13 @@ from .arm import (
     make_arm,
     rollout,
     selection_rows,
+)
+from .recording import (
+    RECORDING_STROKES,
+    RECORDING_SURFACES,
+    SurfaceRecordingData,
+    make_surface_recording,
+    surface_normals,
 )
 from .surfaces import SURFACES, TASK_MODES, make_point_on_surface
 from .synthetic import make_synthetic
@@ -26,20 +34,25 @@ __all__ = [
     "DEFAULT_DT",
     "DEFAULT_GAIN",
     "DEFAULT_LENGTHS",
+    "RECORDING_STROKES",
+    "RECORDING_SURFACES",
     "SELECTION_MATRICES",
     "SURFACES",
     "TASK_GAIN",
     "TASK_MODES",
     "TOY_POLICIES",
     "ConstrainedDataset",
+    "SurfaceRecordingData",
     "ThreeLinkArm",
     "limit_cycle_policy",
     "linear_policy",
     "make_arm",
     "make_point_on_surface",
+    "make_surface_recording",
     "make_synthetic",
     "make_toy",
     "rollout",
     "selection_rows",
     "sinusoidal_policy",
+    "surface_normals",
 ]
