@@ -15,7 +15,7 @@ name                      paper                                            modul
 ``sweep-size``            Fig. 6 left, errors against training-set size    :mod:`.sweep_size`
 ``sweep-noise``           Fig. 6 right, errors against training noise      :mod:`.sweep_noise`
 ``trajectories``          Fig. 7, arm paths under learnt and true Ñ        :mod:`.trajectories`
-``adapt``                 §2, learnt Ñ and π̃ under a new constraint/task  :mod:`.adapt`
+``adapt``                 §2, learnt Ñ and π̃ under a new constraint/task   :mod:`.adapt`
 ``compare``               iterative (Algorithm 1) against closed-form Ã     :mod:`.compare`
 ``demo``                  Table 2 in one short run (``cclearn demo``)      :mod:`.demo`
 ========================  ===============================================  ==================

@@ -4,14 +4,14 @@ From the training data alone — states and actions — a :class:`~cclearn.Proje
 learns ũ_ns and Ñ, and a :class:`~cclearn._policy.PolicyLearner` learns π̃ from ũ_ns. Test
 start states are then rolled out under the ground truth and under the learnt pieces:
 
-=================  ===========================================  ==========================
-scenario           ground truth                                 prediction
-=================  ===========================================  ==========================
-``reproduce``      N, π, the data's task                        Ñ, π̃, the data's task
-``new_constraint`` N′ (a constraint not in the data), π         N′, π̃
-``new_task``       N, π, a task b′ not in the data              Ñ, π̃, b′
-``both``           N′, π, b′                                    N′, π̃, b′
-=================  ===========================================  ==========================
+====================  ===========================================  ==========================
+scenario              ground truth                                 prediction
+====================  ===========================================  ==========================
+``reproduce``         N, π, the data's task                        Ñ, π̃, the data's task
+``new_constraint``    N′ (a constraint not in the data), π         N′, π̃
+``new_task``          N, π, a task b′ not in the data              Ñ, π̃, b′
+``both``              N′, π, b′                                    N′, π̃, b′
+====================  ===========================================  ==========================
 
 A new constraint has to be given (it cannot be learnt without data under it); what is
 tested there is the learnt policy. Under one constant constraint π is observed only inside
