@@ -2,12 +2,16 @@
 Iterative or closed-form step 2
 ===============================
 
-Step 2 learns the constraint from step 1's null-space component, either by the paper's
-Algorithm 1 (``method="iterative"``, Levenberg–Marquardt, one vector at a time) or in
-closed form (``method="closed_form"``, the estimator of Armesto et al. 2018, eigenvectors
-of small moment matrices). This example fits both to the same toy data sets, eight seeds
-of 150 points each, and compares the projected policy error NPPE (eq. (12)) and the time of
-the fit.
+Step 2 learns the constraint from the null-space and task-space components, either by the
+paper's Algorithm 1 (:class:`~cclearn.ConstraintModel`, Levenberg–Marquardt, one vector at
+a time) or in closed form (:class:`~cclearn.ClosedFormConstraint`, the estimator of
+Armesto et al. 2018: eigenvectors of small moment matrices, no iterations).
+
+Here both fit a free state-dependent constraint (``kind="state_dependent"``, "learn α") to
+the *true* components of the three-link arm under the (x, z) constraint, 15 trajectories
+per seed, six seeds. On true components the iterative fit is the more accurate and the
+closed form the faster; on components learnt by step 1 the ranking can change (see the
+guide *Iterative or closed form?*).
 """
 
 import time
@@ -16,40 +20,43 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 import cclearn
-from cclearn.systems import make_toy
+from cclearn.systems import make_arm
 
-seeds = range(8)
-errors = {"iterative": [], "closed_form": []}
-seconds = {"iterative": [], "closed_form": []}
-for seed in seeds:
-    train = make_toy(150, "limit_cycle", random_state=seed)
-    test = make_toy(150, "limit_cycle", theta=train.info["theta"], random_state=100 + seed)
-    for method in errors:
-        model = cclearn.ProjectionLearner(
-            "state_independent", n_basis=16, method=method, refine=False, random_state=seed
-        )
+estimators = {
+    "iterative": lambda seed: cclearn.ConstraintModel(
+        "state_dependent", n_basis=30, random_state=seed
+    ),
+    "closed form": lambda seed: cclearn.ClosedFormConstraint(
+        "state_dependent", n_basis=30, random_state=seed
+    ),
+}
+errors = {name: [] for name in estimators}
+seconds = {name: [] for name in estimators}
+for seed in range(6):
+    train = make_arm("xz", n_trajectories=15, random_state=seed)
+    test = make_arm("xz", n_trajectories=15, random_state=100 + seed)
+    for name, make in estimators.items():
+        model = make(seed)
         start = time.perf_counter()
-        model.fit(train.X, train.U)
-        seconds[method].append(time.perf_counter() - start)
+        model.fit(train.X, train.U_ns, train.U_ts)
+        seconds[name].append(time.perf_counter() - start)
         N_learnt = model.predict_projection(test.X)
-        errors[method].append(cclearn.metrics.nppe(test.N, N_learnt, test.Pi, test.U))
+        errors[name].append(cclearn.metrics.nppe(test.N, N_learnt, test.Pi, test.U))
 
-for method in errors:
+for name in estimators:
     print(
-        f"{method:12s} median NPPE {np.median(errors[method]):.2e}, "
-        f"median fit {np.median(seconds[method]):.3f} s"
+        f"{name:12s} median NPPE {np.median(errors[name]):.1e}, "
+        f"median fit {np.median(seconds[name]):.3f} s"
     )
 
 # %%
-# Each point is one seed; both methods share step 1 up to its random starts, so most of the
-# spread comes from step 1 (see the guide *Iterative or closed form?*).
+# One point per seed: the test NPPE (eq. (12)) of each method and the time its fit took.
 
-fig, ax = plt.subplots(figsize=(5, 4))
-ax.loglog(errors["iterative"], errors["closed_form"], "o")
-low = min(min(errors["iterative"]), min(errors["closed_form"]))
-high = max(max(errors["iterative"]), max(errors["closed_form"]))
-ax.plot([low, high], [low, high], "k:", label="equal error")
-ax.set(xlabel="NPPE, iterative", ylabel="NPPE, closed form", title="toy system, 8 seeds")
+fig, ax = plt.subplots(figsize=(5.5, 4))
+for name, marker in zip(estimators, ["o", "s"], strict=True):
+    ax.loglog(seconds[name], errors[name], marker, linestyle="none", label=name)
+ax.set(xlabel="fit time [s]", ylabel="NPPE on test trajectories")
+ax.set_title("arm (x, z), true components, 6 seeds")
 ax.legend()
 fig.tight_layout()
 plt.show()

@@ -42,17 +42,22 @@ for name, path in paths.items():
     print(f"{name}: RMS state error {rms:.3g}")
 
 # %%
-# Trajectories under the new constraint: true (black) and predicted from each policy.
-# The path of the policy learnt under one constraint leaves the plotted area.
+# Left: the true policy (black) and the two learnt ones on a grid. Right: the first state
+# coordinate along the rollouts under the new constraint, true (black) and predicted.
 
-fig, ax = plt.subplots(figsize=(5, 5))
+grid = np.stack(np.meshgrid(np.linspace(-1, 1, 9), np.linspace(-1, 1, 9)), -1).reshape(-1, 2)
+fig, (left, right) = plt.subplots(1, 2, figsize=(10, 4.5))
+left.quiver(*grid.T, *limit_cycle_policy(grid).T, color="black", angles="xy", label="true π")
+for learner, colour, name in [(pooled, "tab:green", "pooled"), (single, "tab:red", "one")]:
+    left.quiver(*grid.T, *learner.predict(grid).T, color=colour, angles="xy", label=f"π̃, {name}")
+left.set(title="policy fields", xlabel="x₁", ylabel="x₂", aspect="equal")
+left.legend(loc="lower left")
+steps = np.arange(true.shape[1])
 for j in range(start.shape[0]):
-    ax.plot(*true[:, j].T, "k-", lw=2, label="true" if j == 0 else None)
-    for (name, path), style in zip(paths.items(), ["tab:green", "tab:red"], strict=True):
-        ax.plot(*path[:, j].T, "--", color=style, label=name if j == 0 else None)
-ax.plot(*start.T, "ko")
-ax.set(xlim=(-1.5, 1.5), ylim=(-1.5, 1.5), aspect="equal", xlabel="x₁", ylabel="x₂")
-ax.set_title("under a constraint never seen")
-ax.legend(loc="lower left")
+    right.plot(steps, true[j, :, 0], "k-", lw=2, label="true" if j == 0 else None)
+    for (name, path), colour in zip(paths.items(), ["tab:green", "tab:red"], strict=True):
+        right.plot(steps, path[j, :, 0], "--", color=colour, label=name if j == 0 else None)
+right.set(title="under a constraint never seen", xlabel="step", ylabel="x₁")
+right.legend()
 fig.tight_layout()
 plt.show()
