@@ -17,7 +17,7 @@ __all__ = ["null_space_projection"]
 def null_space_projection(
     A: NDArray[np.float64], *, orthonormal_rows: bool = False
 ) -> NDArray[np.float64]:
-    """N = I − A⁺A (paper eq. (2)) for one matrix or a stack of them.
+    """N = I − A⁺A (paper eq. (3)) for one matrix or a stack of them.
 
     Parameters
     ----------
