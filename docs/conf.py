@@ -31,17 +31,7 @@ extensions = [
 ]
 
 source_suffix = {".rst": "restructuredtext", ".md": "markdown"}
-exclude_patterns = [
-    "_build",
-    "Thumbs.db",
-    ".DS_Store",
-    "auto_examples/*.ipynb",
-    "auto_examples/*.py",
-    "auto_examples/*.zip",
-    "auto_examples/*.json",
-    "auto_examples/*.md5",
-    "auto_examples/*.codeobj.json",
-]
+exclude_patterns = ["_build"]
 templates_path = ["_templates"]
 
 # the API pages are generated from cclearn.__all__ and the subpackages' __all__
