@@ -178,7 +178,7 @@ ROWS = {
         for method, symbol in [("alpha", "α"), ("lambda", "Λ")]
     },
 }
-COLUMNS = ["cclearn (default)", "paper's method, here", "paper"]
+COLUMNS = ["cclearn", "paper's method, here", "paper"]
 
 
 def table_rows() -> dict[str, list[str]]:
@@ -224,9 +224,17 @@ def test_results_table_matches_the_json(row):
 
 
 def test_the_claim_under_the_table():
-    # "cclearn's default is at or below the paper's mean in every row but one, the
-    # sinusoidal toy policy"
+    # "cclearn is at or below the paper's mean in every row but one, the sinusoidal toy
+    # policy"
     above = [
         row for row, spec in ROWS.items() if sources(*spec)[0]["mean"] > sources(*spec)[2]["mean"]
     ]
     assert above == ["toy, sinusoidal policy"]
+
+
+def test_the_toy_basis_choice_named_above_the_table():
+    # in inline code, so not scanned as prose, but a number of the results all the same
+    chosen = re.search(r"`n_basis=\(([\d, ]+)\)`", README.read_text(encoding="utf-8"))
+    assert chosen, "the README names the toy's basis choice"
+    numbers = [int(n) for n in chosen[1].split(",")]
+    assert numbers == results("toy")["selected_basis"]["n_basis"]
