@@ -63,7 +63,10 @@ def _names(requirements) -> set[str]:
 def test_declared_dependencies_are_the_imported_ones():
     project = _pyproject()["project"]
     declared = _names(project["dependencies"])
-    optional = _names(project["optional-dependencies"]["cluster"])  # imported on demand
+    # imported on demand
+    optional = _names(
+        project["optional-dependencies"]["cluster"] + project["optional-dependencies"]["urdf"]
+    )
     assert _third_party_imports() - optional == declared
     assert optional <= _third_party_imports()
 

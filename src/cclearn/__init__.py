@@ -10,7 +10,7 @@ Formulation" (2016).
 >>> model.fit(X, U).predict_projection(X)                          # doctest: +SKIP
 """
 
-from . import metrics, recordings
+from . import kinematics, metrics, recordings
 from ._closed_form import CLOSED_FORM_KINDS, ClosedFormConstraint
 from ._constraints import KINDS, ConstraintModel
 from ._null_space import NullSpaceComponent
@@ -35,6 +35,7 @@ __all__ = [
     "PolicyLearner",
     "ProjectionLearner",
     "constraint_projection",
+    "kinematics",
     "load",
     "metrics",
     "recordings",

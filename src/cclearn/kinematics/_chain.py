@@ -21,7 +21,7 @@ How it is vectorised: Rodrigues' formula Rot(a, q) = I + sin q K + (1 − cos q)
 makes each joint one stacked product with a constant 3 × 11 matrix,
     R_{i−1} [R_i⁰ | R_i⁰K | R_i⁰K² | p_i⁰ | R_i⁰ a_i],
 from which R_i, p_i and z_i follow by scaling and adding (a loop over joints, none over
-configurations).
+configurations, which are taken in blocks of a few thousand to keep the work in cache).
 """
 
 from __future__ import annotations
@@ -42,10 +42,21 @@ __all__ = ["OPERATIONAL_ROWS", "JacobianFunction", "SerialChain"]
 #: Names of the six rows of the geometric Jacobian, in order.
 OPERATIONAL_ROWS = ("v_x", "v_y", "v_z", "omega_x", "omega_y", "omega_z")
 
+# Configurations per block: each block is one set of stacked products; blocks keep the
+# temporaries in cache (100,000 Panda Jacobians took 0.13 s in blocks of 1024-4096 against
+# 0.26 s in one block, benchmarks/kinematics.py's machine).
+_BLOCK = 2048
+
 
 def _read_only(array: NDArray) -> NDArray:
     array.flags.writeable = False
     return array
+
+
+def _blocks(n_samples: int):
+    """Slices of at most :data:`_BLOCK` configurations covering 0 … n_samples."""
+    for start in range(0, n_samples, _BLOCK):
+        yield slice(start, min(start + _BLOCK, n_samples))
 
 
 def _check_rows(rows: Sequence[int] | None) -> NDArray[np.intp] | None:
@@ -262,7 +273,7 @@ class SerialChain:
 
     def _frames(self, q: NDArray[np.float64]):
         """End-effector rotation (n, 3, 3) and position (n, 3); joint axes z_i and joint
-        origins p_i in the base frame, each (n, n_joints, 3)."""
+        origins p_i in the base frame, each (n, n_joints, 3), for one block of q."""
         n = q.shape[0]
         sines, cosines = np.sin(q), 1.0 - np.cos(q)
         rotation = np.broadcast_to(np.eye(3), (n, 3, 3))
@@ -270,15 +281,13 @@ class SerialChain:
         axes = np.empty((n, self.n_joints, 3))
         origins = np.empty((n, self.n_joints, 3))
         for i in range(self.n_joints):
-            product = rotation @ self._factors[i]  # (n, 3, 11)
+            # one (3n × 3)(3 × 11) BLAS product: much faster than a stack of 3 × 3 ones
+            product = (rotation.reshape(3 * n, 3) @ self._factors[i]).reshape(n, 3, 11)
             position = position + product[:, :, 9]
             origins[:, i] = position
             axes[:, i] = product[:, :, 10]
-            rotation = (
-                product[:, :, 0:3]
-                + sines[:, i, None, None] * product[:, :, 3:6]
-                + cosines[:, i, None, None] * product[:, :, 6:9]
-            )
+            rotation = product[:, :, 0:3] + sines[:, i, None, None] * product[:, :, 3:6]
+            rotation += cosines[:, i, None, None] * product[:, :, 6:9]
         end_position = position + rotation @ self.flange[:3, 3]
         end_rotation = rotation @ self.flange[:3, :3]
         return end_rotation, end_position, axes, origins
@@ -300,11 +309,10 @@ class SerialChain:
             Homogeneous transforms T_e; a single configuration gives a single pose.
         """
         q, was_single = self._check_q(q)
-        rotation, position, _, _ = self._frames(q)
         poses = np.zeros((q.shape[0], 4, 4))
-        poses[:, :3, :3] = rotation
-        poses[:, :3, 3] = position
         poses[:, 3, 3] = 1.0
+        for block in _blocks(q.shape[0]):
+            poses[block, :3, :3], poses[block, :3, 3], _, _ = self._frames(q[block])
         return poses[0] if was_single else poses
 
     def jacobian(self, q: ArrayLike, rows: Sequence[int] | None = None) -> NDArray[np.float64]:
@@ -326,12 +334,14 @@ class SerialChain:
         """
         selected = _check_rows(rows)
         q, was_single = self._check_q(q)
-        _, position, axes, origins = self._frames(q)
-        linear = np.cross(axes, position[:, None, :] - origins)
-        J = np.concatenate([linear, axes], axis=2).transpose(0, 2, 1)
+        J = np.empty((q.shape[0], 6, self.n_joints))
+        for block in _blocks(q.shape[0]):
+            _, position, axes, origins = self._frames(q[block])
+            J[block, :3] = np.cross(axes, position[:, None, :] - origins).transpose(0, 2, 1)
+            J[block, 3:] = axes.transpose(0, 2, 1)
         if selected is not None:
             J = J[:, selected]
-        return np.ascontiguousarray(J[0] if was_single else J)
+        return J[0] if was_single else J
 
     def jacobian_function(self, rows: Sequence[int] | None = None) -> JacobianFunction:
         """A callable ``X -> J(X)`` for ``ConstraintModel(kind="selection", jacobian=...)``.
