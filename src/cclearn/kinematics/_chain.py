@@ -44,7 +44,7 @@ OPERATIONAL_ROWS = ("v_x", "v_y", "v_z", "omega_x", "omega_y", "omega_z")
 
 # Configurations per block: each block is one set of stacked products; blocks keep the
 # temporaries in cache (100,000 Panda Jacobians took 0.13 s in blocks of 1024-4096 against
-# 0.26 s in one block, benchmarks/kinematics.py's machine).
+# 0.26 s in one block, measured on the project's 2-core machine).
 _BLOCK = 2048
 
 

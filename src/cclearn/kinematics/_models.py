@@ -16,9 +16,9 @@ Franka Emika Panda
 KUKA LBR iiwa 14 R820
     Joint origins, axes and position limits of the URDF ``lbr_iiwa_14_r820_macro.xacro`` of
     ROS-Industrial's kuka_experimental (package ``kuka_lbr_iiwa_support``), as shipped in
-    rtb-data 2.0.0 (``kuka_description/kuka_lbr_iiwa``). Link lengths 0.36, 0.42, 0.40 and
-    0.126 m are KUKA's data-sheet dimensions; the URDF adds ∓0.43624 mm offsets along x at
-    joints 2 and 4, kept here as in the source. Joint 4 turns about −y. The base frame is
+    rtb-data 2.0.0 (``kuka_description/kuka_lbr_iiwa``): link lengths 0.36, 0.42, 0.40 and
+    0.126 m, and ∓0.43624 mm offsets along x at joints 2 and 4, kept here as in the
+    source. Joint 4 turns about −y. The base frame is
     ``base_link`` (the robot's foot, joint 1 at its origin); the end effector is the
     media flange frame ``tool0``, 0.126 m along the axis of joint 7 from joint 6, with no
     tool (pass one as ``tool``).
