@@ -117,7 +117,7 @@ class QuadricSurface:
         return local @ self.frame
 
     def surface(self, a: ArrayLike, b: ArrayLike) -> NDArray[np.float64]:
-        """Points of shape (*a.shape, 3) of the quadric over in-plane coordinates a, b."""
+        """Points of the quadric over in-plane coordinates a, b: shape ``a.shape + (3,)``."""
         a, b = np.broadcast_arrays(
             np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
         )
