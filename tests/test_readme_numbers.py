@@ -107,6 +107,22 @@ def _licence(match: re.Match) -> bool:
     return f'license = "BSD-{match["n"]}-Clause"' in pyproject
 
 
+def _surfaces(*keys: str) -> Callable[[re.Match], bool]:
+    """A figure of ``cclearn reproduce surfaces``, state-dependent fit with the held-out rule."""
+
+    def check(match: re.Match) -> bool:
+        entry = results("surfaces")["summary"]["state-dependent, held-out rule"]["all"]
+        for key in keys:
+            entry = entry[key]
+        return agrees(match["n"], entry)
+
+    return check
+
+
+def _surface_recordings(match: re.Match) -> bool:
+    return int(match["n"]) == results("surfaces")["n_trials"]
+
+
 RULES: list[tuple[str, Callable[[re.Match], bool]]] = [
     (r"§(?P<n>\d+(?:\.\d+)?)", _paper_section),
     (r"eq\. \((?P<n>\d+)\)", _paper_equation),
@@ -121,6 +137,10 @@ RULES: list[tuple[str, Callable[[re.Match], bool]]] = [
     (r"(?P<n>\d+) basis functions", _arm("n_basis")),
     (r"Formulation\", (?P<n>\d{4})\.", _year),
     (r"BSD (?P<n>\d)-Clause", _licence),
+    (r"in (?P<n>\d+) of \d+ recordings", _surfaces("s_right")),
+    (r"in \d+ of (?P<n>\d+) recordings", _surface_recordings),
+    (r"a median\s+(?P<n>[\d.]+)° from the true ones", _surfaces("true_angle", "median")),
+    (r"largest (?P<n>[\d.]+)°", _surfaces("true_angle", "max")),
 ]
 
 

@@ -236,3 +236,27 @@ def test_heldout_rule_leaves_the_callers_arrays_alone(tmp_path):
     assert_allclose(X, recording.X)
     assert_allclose(U, recording.U)
     assert (groups == recording.trajectory).all()
+
+
+def test_surfaces_experiment_end_to_end(tmp_path):
+    import json
+
+    from cclearn.experiments import EXPERIMENTS, surfaces
+
+    assert EXPERIMENTS["surfaces"] is surfaces.run
+    # trials 0 and 1: the plane, circles, at the default and the noisy tracker level
+    surfaces.run(tmp_path, trials=2, jobs=1, progress=False)
+    content = json.loads((tmp_path / "surfaces.json").read_text())
+    assert [(t["surface"], t["noise"]) for t in content["trials"]] == [
+        ("plane", "default"),
+        ("plane", "noisy"),
+    ]
+    summary = content["summary"]
+    for label in ("state-dependent, held-out rule", "constant, held-out rule"):
+        assert summary[label]["all"]["s_right"] == 2
+    assert summary["constant, held-out rule"]["all"]["true_angle"]["max"] < 1.0
+    assert summary["state-dependent, held-out rule"]["all"]["true_angle"]["max"] < 5.0
+    # the noise-tied rule takes the noisy recording's slow motion for constraints
+    assert content["trials"][1]["constant, noise rule"]["n_constraints"] == 3
+    assert "| constant, held-out rule | all | 2/2 |" in (tmp_path / "surfaces.md").read_text()
+    assert (tmp_path / "surfaces.png").read_bytes().startswith(b"\x89PNG")

@@ -27,6 +27,7 @@ def reproduce_names() -> list[str]:
         "trajectories",
         "adapt",
         "compare",
+        "surfaces",
         "all",
     ]
 

@@ -17,6 +17,7 @@ name                      paper                                            modul
 ``trajectories``          Fig. 7, arm paths under learnt and true Ñ        :mod:`.trajectories`
 ``adapt``                 §2, learnt Ñ and π̃ under a new constraint/task   :mod:`.adapt`
 ``compare``               iterative (Algorithm 1) against closed-form Ã     :mod:`.compare`
+``surfaces``              beyond it: S and normals on curved recordings    :mod:`.surfaces`
 ``demo``                  Table 2 in one short run (``cclearn demo``)      :mod:`.demo`
 ========================  ===============================================  ==================
 
@@ -35,7 +36,18 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
-from . import adapt, arm, compare, demo, rank, sweep_noise, sweep_size, toy, trajectories
+from . import (
+    adapt,
+    arm,
+    compare,
+    demo,
+    rank,
+    surfaces,
+    sweep_noise,
+    sweep_size,
+    toy,
+    trajectories,
+)
 
 __all__ = [
     "EXPERIMENTS",
@@ -44,6 +56,7 @@ __all__ = [
     "compare",
     "demo",
     "rank",
+    "surfaces",
     "sweep_noise",
     "sweep_size",
     "toy",
@@ -62,4 +75,5 @@ EXPERIMENTS: dict[str, Callable[..., dict[str, Any]]] = {
     trajectories.NAME: trajectories.run,
     adapt.NAME: adapt.run,
     compare.NAME: compare.run,
+    surfaces.NAME: surfaces.run,
 }
