@@ -147,3 +147,24 @@ def test_toy_end_to_end_recovers_one_constraint():
     N = model.predict_projection(test.X)
     assert nppe(test.N, N, test.Pi, test.U) < 1e-3
     _assert_projection(N, 1)
+
+
+def test_large_data_runs_algorithm_1_on_a_subset(monkeypatch):
+    # above FIT_SAMPLES rows Algorithm 1 sees a random subset: the fit stays right and
+    # seeded, and the caller's arrays are left alone
+    from cclearn import _constraints
+
+    data = make_toy(1200, "limit_cycle", random_state=4)
+    X, U_ns, U_ts = data.X.copy(), data.U_ns.copy(), data.U_ts.copy()
+    monkeypatch.setattr(_constraints, "FIT_SAMPLES", 300)
+    model = ConstraintModel("state_independent", random_state=0).fit(X, U_ns, U_ts)
+    again = ConstraintModel("state_independent", random_state=0).fit(X, U_ns, U_ts)
+    assert model.n_constraints_ == 1
+    projection = model.predict_projection(data.X)
+    assert nppe(data.N, projection, data.Pi, data.U) < 1e-10
+    np.testing.assert_array_equal(projection, again.predict_projection(data.X))
+    np.testing.assert_array_equal(X, data.X)
+    np.testing.assert_array_equal(U_ns, data.U_ns)
+    # a different seed draws a different subset: the fit still agrees to rounding
+    other = ConstraintModel("state_independent", random_state=1).fit(X, U_ns, U_ts)
+    np.testing.assert_allclose(other.predict_projection(data.X), projection, atol=1e-8)

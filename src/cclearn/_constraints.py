@@ -24,6 +24,12 @@ then sits in ũ_ts, where on raw ũ_ts it made the paper's rule add spurious vec
 "grows by at most ``tol`` × Σ‖ũ_ns‖² + Σ‖ũ_ts‖²". When the varying part is negligible an
 :class:`~cclearn.IdentifiabilityWarning` names the reason.
 
+Large data: above :data:`FIT_SAMPLES` rows, Algorithm 1 runs on a random
+:data:`FIT_SAMPLES` of them (drawn from ``random_state``). The constraint has few
+parameters (S(n_task − 1) for Λ, S(Q − 1) per basis function for a state-dependent Ã),
+which that many rows determine many times over, while every iteration costs time linear in
+the rows; smaller data are used whole, as before.
+
 Code map: ``ConstraintModel._algorithm_1`` is the loop of Algorithm 1 (its docstring maps
 its lines to the paper's); ``_VectorFit`` fits one vector; ``_RankRule`` keeps or stops;
 what differs between the kinds (features, starts, unit-vector construction, number of
@@ -66,7 +72,10 @@ from ._validation import (
     make_rng,
 )
 
-__all__ = ["ConstraintModel", "KINDS"]
+__all__ = ["ConstraintModel", "FIT_SAMPLES", "KINDS"]
+
+#: Above this many rows Algorithm 1 runs on a random subset of this size (module notes).
+FIT_SAMPLES = 20_000
 
 
 @dataclass
@@ -376,6 +385,12 @@ class ConstraintModel(ConstraintPredictions, ActionEstimator):
                 if getattr(self, name) == "ts":
                     raise ValueError(f"{name}='ts' needs U_ts; got U_ts=None.")
         rng = make_rng(self.random_state)
+        if X.shape[0] > FIT_SAMPLES:  # see the module notes: large data
+            subset = np.sort(rng.choice(X.shape[0], FIT_SAMPLES, replace=False))
+            X, U_ns = X[subset], U_ns[subset]
+            U_ts = None if U_ts is None else U_ts[subset]
+            energy_ns = float(np.sum(U_ns**2))
+            energy_ts = 0.0 if U_ts is None else float(np.sum(U_ts**2))
         kind = make_kind(self)
         design = kind.fit_design(X, U_ns.shape[1], rng)
         max_constraints = min(design.n_task, U_ns.shape[1])
