@@ -28,6 +28,7 @@ def reproduce_names() -> list[str]:
         "adapt",
         "compare",
         "surfaces",
+        "wiping",
         "all",
     ]
 
@@ -88,9 +89,11 @@ def reproduce(
     instead of 0.05 s); rank: Fig. 4; sweep-size and sweep-noise: Fig. 6;
     trajectories: Fig. 7; adapt: a learnt constraint and policy carried to a new
     constraint and a new task (§2); compare: the iterative against the closed-form
-    constraint estimator. Writes DIR/<name>.json, DIR/<name>.md (the paper's values
-    beside ours) and DIR/<name>.png. With --backend dask the trials run on a Dask
-    cluster (the one at --scheduler, or a local one).
+    constraint estimator; surfaces: curved-surface recordings; wiping: the paper's
+    motivation on a 7-joint arm (tables at new tilts and centres). Writes
+    DIR/<name>.json, DIR/<name>.md (the paper's values beside ours) and DIR/<name>.png.
+    With --backend dask the trials run on a Dask cluster (the one at --scheduler, or a
+    local one).
     """
     from ..experiments import EXPERIMENTS
     from ..experiments._common import trial_backend

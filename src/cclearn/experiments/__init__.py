@@ -18,6 +18,7 @@ name                      paper                                            modul
 ``adapt``                 §2, learnt Ñ and π̃ under a new constraint/task   :mod:`.adapt`
 ``compare``               iterative (Algorithm 1) against closed-form Ã     :mod:`.compare`
 ``surfaces``              beyond it: S and normals on curved recordings    :mod:`.surfaces`
+``wiping``                §2 on a 7-joint arm: wiping tables never shown   :mod:`.wiping`
 ``demo``                  Table 2 in one short run (``cclearn demo``)      :mod:`.demo`
 ========================  ===============================================  ==================
 
@@ -47,6 +48,7 @@ from . import (
     sweep_size,
     toy,
     trajectories,
+    wiping,
 )
 
 __all__ = [
@@ -61,6 +63,7 @@ __all__ = [
     "sweep_size",
     "toy",
     "trajectories",
+    "wiping",
 ]
 
 #: Runner of each experiment of ``cclearn reproduce`` by its name, in the order ``all``
@@ -76,4 +79,5 @@ EXPERIMENTS: dict[str, Callable[..., dict[str, Any]]] = {
     adapt.NAME: adapt.run,
     compare.NAME: compare.run,
     surfaces.NAME: surfaces.run,
+    wiping.NAME: wiping.run,
 }
