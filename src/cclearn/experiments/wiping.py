@@ -278,7 +278,9 @@ def trial(
     }
     started = time.perf_counter()
     policies = {
-        variant: ProjectedPolicy(policy_basis, random_state=policy_seed).fit(X, U, N).predict
+        variant: ProjectedPolicy(policy_basis, linear_features=True, random_state=policy_seed)
+        .fit(X, U, N)
+        .predict
         for variant, (X, U, N) in training.items()
     }
     policy_seconds = time.perf_counter() - started
