@@ -77,20 +77,42 @@ def test_true_rollout_wipes_circles_on_the_table(arm):
     assert arm.chain.within_limits(states.reshape(-1, 7)).all()
 
 
-def test_projected_policy_recovers_the_null_space_policy(arm):
-    from cclearn import metrics
-    from cclearn.experiments.wiping import ProjectedPolicy
+def test_projected_policy_carries_to_a_new_table(arm):
+    from cclearn import PolicyLearner, metrics
+    from cclearn.experiments.wiping import TRAINING_TABLES, ProjectedPolicy
 
-    tables = [Table(15.0, 0.0), Table(-15.0, 0.0)]
-    data = [make_wiping(t, 4, 60, arm=arm, random_state=k) for k, t in enumerate(tables)]
+    data = [make_wiping(t, 6, 100, arm=arm, random_state=k) for k, t in enumerate(TRAINING_TABLES)]
     X = np.vstack([d.X for d in data])
     U_ns = np.vstack([d.U_ns for d in data])
     N = np.vstack([d.N for d in data])
-    policy = ProjectedPolicy(30, random_state=0).fit(X, U_ns, N)
-    fitted = metrics.ncpe(N, np.vstack([d.Pi for d in data]), policy.predict(X))
-    assert fitted < 0.02
+    new = make_wiping(Table(-6.0, 5.0), 3, 100, arm=arm, random_state=9)
+    policy = ProjectedPolicy(30, linear_features=True, random_state=0).fit(X, U_ns, N)
+    transferred = metrics.ncpe(new.N, new.Pi, policy.predict(new.X))
+    # π̃ = 0 scores 1 (measured 0.11); the one-direction objective of PolicyLearner on the
+    # same data does far worse here (measured 2.8)
+    assert transferred < 0.2
+    howard = PolicyLearner("rbf", 30, random_state=0).fit(X, U_ns)
+    assert metrics.ncpe(new.N, new.Pi, howard.predict(new.X)) > 5 * transferred
     with pytest.raises(ValueError, match="projections"):
         ProjectedPolicy(30).fit(X, U_ns, N[:, :3])
+
+
+def test_the_table_is_learnt_from_joint_states_and_velocities(arm):
+    from cclearn import ProjectionLearner
+    from cclearn.experiments.wiping import _learnt_normal, _step1
+
+    table = Table(20.0, 0.0, -0.04)
+    data = make_wiping(table, 20, 150, arm=arm, random_state=3)
+    learner = ProjectionLearner(
+        "selection",
+        jacobian=arm.chain.jacobian_function(),
+        null_space=_step1(50),
+        refine=False,
+        random_state=0,
+    ).fit(data.X, data.U)
+    assert learner.n_constraints_ == 3
+    normal = _learnt_normal(learner.constraint_.selection_)
+    assert np.degrees(np.arccos(abs(normal @ table.normal))) < 15.0
 
 
 def test_wiping_experiment_end_to_end(tmp_path):
@@ -98,20 +120,21 @@ def test_wiping_experiment_end_to_end(tmp_path):
     from cclearn.experiments import EXPERIMENTS, wiping
 
     assert EXPERIMENTS["wiping"] is wiping.run and "wiping" in reproduce_names()
-    summary = wiping.run(
-        tmp_path, trials=1, jobs=1, progress=False, n_trajectories=10, n_steps=100
-    )
+    # a small protocol: the plumbing, the ground truth and the metrics, not the accuracy
+    # (measured by the two tests above and by the full run)
+    summary = wiping.run(tmp_path, trials=1, jobs=1, progress=False, n_trajectories=5, n_steps=60)
     content = json.loads((tmp_path / "wiping.json").read_text())
-    assert content["trials"] == 1 and content["n_trajectories"] == 10
+    assert content["trials"] == 1 and content["n_trajectories"] == 5
     assert (tmp_path / "wiping.png").read_bytes().startswith(b"\x89PNG")
     assert "| new tilt |" in (tmp_path / "wiping.md").read_text()
-    errors = summary["errors"]
-    # the ground truth stays on the new tables
     assert summary["truth_on_table"]["distance_m"] < 1e-3
-    for scenario in ("new_tilt", "new_centre"):
-        pooled = errors[scenario]["pooled"]["path_m"]["mean"]
-        # π̃ = 0 (a learner that learnt nothing) is far off; the pooled π̃ is not
-        assert pooled < 0.5 * errors[scenario]["zero"]["path_m"]["mean"]
-        assert pooled < 0.03
-    normals = [entry["normal_deg"]["mean"] for entry in summary["tables"]]
-    assert np.median(normals) < 15.0
+    assert summary["truth_on_table"]["tilt_deg"] < 0.05
+    for scenario in wiping.SCENARIOS:
+        errors = summary["errors"][scenario]
+        assert set(errors) == set(wiping.VARIANTS)
+        # a policy that does nothing is centimetres off the true path
+        assert errors["zero"]["path_m"]["mean"] > 0.02
+        for variant in errors.values():
+            assert variant["path_m"]["mean"] <= variant["max_m"]["mean"] + 1e-12
+    first = content["first_trial"]["paths"]
+    assert np.shape(first["new_tilt"]["true"]) == (1, 61, 3)
