@@ -98,8 +98,8 @@ class Table:
     """A flat table: tilted by ``roll`` about x then ``pitch`` about y (degrees), through
     the circle centre raised by ``height`` metres.
 
-    Attributes (properties)
-    -----------------------
+    Attributes
+    ----------
     point : ndarray of shape (3,)
         c = c₀ + height e_z, where the wiping axis meets the table.
     normal, tangents : ndarray of shape (3,) and (2, 3)
