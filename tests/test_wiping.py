@@ -31,11 +31,22 @@ def test_place_puts_the_tool_on_the_table(arm):
     table = Table(20.0, -10.0, 0.02)
     phase = np.linspace(0, 2 * np.pi, 6, endpoint=False)
     tips = table.point + 0.1 * np.stack([np.cos(phase), np.sin(phase)], 1) @ table.tangents
-    q = arm.place(table, tips, np.tile(-table.normal, (6, 1)))
+    q = arm.place(tips, np.tile(-table.normal, (6, 1)))
     tip, axis = arm.tool(q)
     assert_allclose(tip, tips, atol=1e-8)
     assert_allclose(axis, np.tile(-table.normal, (6, 1)), atol=1e-8)
     assert arm.chain.within_limits(q).all()
+
+
+def test_inputs_are_checked(arm):
+    with pytest.raises(ValueError, match="roll must be a finite number"):
+        Table(float("nan"))
+    with pytest.raises(ValueError, match="same shape"):
+        arm.place(np.zeros((2, 3)), np.ones((3, 3)))
+    with pytest.raises(ValueError, match="table must be a Table"):
+        make_wiping((20.0, 0.0), 2, 5)
+    with pytest.raises(ValueError, match="max_offset"):
+        make_wiping(Table(), 2, 5, max_offset=-0.01)
 
 
 def test_demonstrations_satisfy_the_constraint_and_are_seeded(arm):
@@ -61,7 +72,7 @@ def test_true_rollout_wipes_circles_on_the_table(arm):
     tips = table.point + CIRCLE_RADIUS * np.stack([np.cos(phase), np.sin(phase)], 1) @ (
         table.tangents
     )
-    q0 = arm.place(table, tips, np.tile(-table.normal, (3, 1)))
+    q0 = arm.place(tips, np.tile(-table.normal, (3, 1)))
     states = arm.rollout(q0, 300, table)["states"]
     tip, axis = arm.tool(states.reshape(-1, 7))
     distance = (tip - table.point) @ table.normal

@@ -193,7 +193,7 @@ def _starts(arm: WipingArm, table: Table, rng: np.random.Generator, n: int):
     tips = table.point + CIRCLE_RADIUS * np.stack([np.cos(phase), np.sin(phase)], 1) @ (
         table.tangents
     )
-    return arm.place(table, tips, np.tile(-table.normal, (n, 1)))
+    return arm.place(tips, np.tile(-table.normal, (n, 1)))
 
 
 def _path_distance(predicted: NDArray[np.float64], true: NDArray[np.float64]) -> float:

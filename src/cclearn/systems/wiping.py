@@ -48,7 +48,13 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .._validation import check_matrix_rows, check_positive_int, check_positive_real, make_rng
+from .._validation import (
+    check_matrix_rows,
+    check_nonnegative_float,
+    check_positive_int,
+    check_positive_real,
+    make_rng,
+)
 from ..kinematics import SerialChain, iiwa14
 from ..kinematics._frames import transform
 from ._dataset import ConstrainedDataset
@@ -112,6 +118,12 @@ class Table:
     pitch: float = 0.0
     height: float = 0.0
 
+    def __post_init__(self) -> None:
+        for name in ("roll", "pitch", "height"):
+            value = getattr(self, name)
+            if not isinstance(value, (int, float, np.number)) or not np.isfinite(value):
+                raise ValueError(f"Table.{name} must be a finite number; got {value!r}.")
+
     @property
     def rotation(self) -> NDArray[np.float64]:
         return _rotation_xy(np.deg2rad(self.roll), np.deg2rad(self.pitch))
@@ -166,8 +178,9 @@ class WipingArm:
     def __repr__(self) -> str:
         return f"WipingArm({self.chain!r})"
 
-    def tool(self, q: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    def tool(self, q: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Tool tips p of shape (n, 3) and unit tool axes a of shape (n, 3) at q (n, 7)."""
+        q, _ = check_matrix_rows(q, 7, "q")
         poses = self.chain.forward_kinematics(q)
         return poses[:, :3, 3], poses[:, :3, 2]
 
@@ -224,16 +237,20 @@ class WipingArm:
         return projection
 
     def place(
-        self,
-        table: Table,
-        tips: NDArray[np.float64],
-        axes: NDArray[np.float64],
-        *,
-        n_iterations: int = 60,
+        self, tips: ArrayLike, axes: ArrayLike, *, n_iterations: int = 60
     ) -> NDArray[np.float64]:
-        """Joint angles (n, 7) with the tool tip at ``tips`` (n, 3) and axis along ``axes``
-        (n, 3), by damped least squares from the rest posture, pulled towards it in the
-        self-motion (inverse kinematics for the start states)."""
+        """Joint angles (n, 7) with the tool tip at ``tips`` (n, 3) and its axis along the
+        unit vectors ``axes`` (n, 3): Newton steps with J⁺ from the rest posture, pulled
+        towards it in the self-motion (inverse kinematics for the start states; within
+        1e-8 m and rad for the targets used here, which lie near the rest posture)."""
+        tips, _ = check_matrix_rows(tips, 3, "tips")
+        axes, _ = check_matrix_rows(axes, 3, "axes")
+        if axes.shape != tips.shape:
+            raise ValueError(
+                f"tips and axes must have the same shape (n, 3); got {tips.shape} and "
+                f"{axes.shape}."
+            )
+        axes = _normalise(axes)
         q = np.tile(self.rest, (tips.shape[0], 1))
         for _ in range(n_iterations):
             tip, axis = self.tool(q)
@@ -348,6 +365,15 @@ def make_wiping(
     """
     n_trajectories = check_positive_int(n_trajectories, "n_trajectories")
     n_steps = check_positive_int(n_steps, "n_steps")
+    for name, value in (
+        ("max_offset", max_offset),
+        ("max_axis_tilt", max_axis_tilt),
+        ("start_offset", start_offset),
+        ("start_tilt", start_tilt),
+    ):
+        check_nonnegative_float(value, name)
+    if not isinstance(table, Table):
+        raise ValueError(f"table must be a Table; got {type(table).__name__}.")
     arm = WipingArm() if arm is None else arm
     rng = make_rng(random_state, stream="data")
     n, tangents = table.normal, table.tangents
@@ -361,7 +387,7 @@ def make_wiping(
     in_plane = np.stack([np.cos(phase), np.sin(phase)], axis=1) @ tangents
     tips = table.point + radius[:, None] * in_plane
     tips += rng.uniform(-start_offset, start_offset, (n_trajectories, 1)) * n
-    q0 = arm.place(table, tips, tilted(start_tilt))
+    q0 = arm.place(tips, tilted(start_tilt))
     offsets = rng.uniform(-max_offset, max_offset, n_trajectories)
     axis_targets = tilted(max_axis_tilt)
     run = arm.rollout(q0, n_steps, table, offsets=offsets, axis_targets=axis_targets)
