@@ -18,7 +18,7 @@ Notation (Lin & Howard, eq. 1-4) and variable names::
     A(q) = Λ J(q)                 A             3 × 7 constraint
     b = K [−(nᵀ(p − c) − δ),      b             attractor onto the table (offset δ) with
            t₁ᵀ(a × a*), t₂ᵀ(a × a*)]            the tool axis towards a* ≈ −n
-    π(q) = J⁺ [v(p); 0]           policy        the wiping behaviour (below)
+    π(q) = J⁺ [v(p); ω(q)]        policy        the wiping behaviour (below)
            + k_q (I − J⁺J)(q_rest − q)
     u = A⁺ b + N π,  N = I − A⁺A  U
 
@@ -29,13 +29,17 @@ self-motion — is the 4-dimensional null space where π acts.
 
 The wiping behaviour is one function of q on every table: v(p) = Ω e_z × (p − c₀) +
 k_r (ρ − r) r̂ turns the tip about the vertical axis through the centre c₀ and draws it
-to the radius ρ (r, r̂: distance and direction from that axis, horizontally); the posture
-term keeps the elbow near a rest posture. On a table through c₀ the constraint keeps only
-the in-plane part of v, so the tip circles c₀ (an ellipse of axes ρ and ρ/cos(tilt) at
-most, slightly flattened on a tilted table). A table raised or lowered by h cuts the
-axis at c₀ + h e_z: that is how a new circle centre is reached with the same π.
+to the radius ρ (r, r̂: distance and direction from that axis, horizontally);
+ω(q) = (0, 0, k_ψ (ψ*(p) − ψ)) turns the tool about the vertical towards a yaw ψ* that
+swings by ±0.5 rad (``YAW_SWING``) as the tip goes round (ψ: yaw of the tool's x axis;
+without this turn the data never rotate about n, and a learner takes that direction for a
+fourth constraint); the posture term keeps the elbow near a rest posture. On a table
+through c₀ the constraint keeps only the in-plane part of v, so the tip goes round c₀ on
+the table (an oval rather than a circle when the table is tilted). A table raised or
+lowered by h cuts the axis at c₀ + h e_z: that is how a new circle centre is reached with
+the same π.
 
-The per-trajectory offset δ and axis target a* (a few millimetres and degrees) make the
+The per-trajectory offset δ and axis target a* (up to 2 cm and 6° by default) make the
 task part vary between demonstrations through the same states, which is what tells the
 constraint from null-space motion (the paper's assumption (ii); see the data guide).
 """
