@@ -514,11 +514,14 @@ def format_markdown(summary: dict[str, Any]) -> str:
 
 # ------------------------------------------------------------------- figure
 def _table_patch(axis, table: Table, colour: str, half: float = 0.16) -> None:
-    corners = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]]) * half
-    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
-
-    points = table.point + corners @ table.tangents
-    axis.add_collection3d(Poly3DCollection([points], alpha=0.18, facecolor=colour))
+    """The table as a translucent square of side 2·half round its point."""
+    steps = np.array([-half, half])
+    grid = (
+        table.point
+        + steps[:, None, None] * table.tangents[0]
+        + steps[None, :, None] * table.tangents[1]
+    )
+    axis.plot_surface(*np.moveaxis(grid, -1, 0), color=colour, alpha=0.18, linewidth=0)
 
 
 def plot_wiping(paths: dict[str, Any], path: str | os.PathLike) -> None:
