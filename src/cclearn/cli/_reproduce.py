@@ -27,6 +27,7 @@ def reproduce_names() -> list[str]:
         "trajectories",
         "adapt",
         "compare",
+        "lwr",
         "all",
     ]
 
@@ -87,7 +88,8 @@ def reproduce(
     instead of 0.05 s); rank: Fig. 4; sweep-size and sweep-noise: Fig. 6;
     trajectories: Fig. 7; adapt: a learnt constraint and policy carried to a new
     constraint and a new task (§2); compare: the iterative against the closed-form
-    constraint estimator. Writes DIR/<name>.json, DIR/<name>.md (the paper's values
+    constraint estimator; lwr: Table 2 on a 7-joint arm (the KUKA LBR iiwa 14), constraints
+    of 1 to 5 operational-space rows. Writes DIR/<name>.json, DIR/<name>.md (the paper's values
     beside ours) and DIR/<name>.png. With --backend dask the trials run on a Dask
     cluster (the one at --scheduler, or a local one).
     """

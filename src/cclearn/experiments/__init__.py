@@ -17,6 +17,7 @@ name                      paper                                            modul
 ``trajectories``          Fig. 7, arm paths under learnt and true Ñ        :mod:`.trajectories`
 ``adapt``                 §2, learnt Ñ and π̃ under a new constraint/task   :mod:`.adapt`
 ``compare``               iterative (Algorithm 1) against closed-form Ã     :mod:`.compare`
+``lwr``                   Table 2 on a 7-joint arm, S = 1 to 5              :mod:`.lwr`
 ``demo``                  Table 2 in one short run (``cclearn demo``)      :mod:`.demo`
 ========================  ===============================================  ==================
 
@@ -35,7 +36,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
-from . import adapt, arm, compare, demo, rank, sweep_noise, sweep_size, toy, trajectories
+from . import adapt, arm, compare, demo, lwr, rank, sweep_noise, sweep_size, toy, trajectories
 
 __all__ = [
     "EXPERIMENTS",
@@ -43,6 +44,7 @@ __all__ = [
     "arm",
     "compare",
     "demo",
+    "lwr",
     "rank",
     "sweep_noise",
     "sweep_size",
@@ -62,4 +64,5 @@ EXPERIMENTS: dict[str, Callable[..., dict[str, Any]]] = {
     trajectories.NAME: trajectories.run,
     adapt.NAME: adapt.run,
     compare.NAME: compare.run,
+    lwr.NAME: lwr.run,
 }

@@ -1,5 +1,5 @@
-"""Simulated constrained systems with ground truth (Lin & Howard, §4.2-4.3), and simulated
-tracker recordings on known surfaces (:mod:`.recording`)."""
+"""Simulated constrained systems with ground truth (Lin & Howard, §4.2-4.3; a 7-joint arm,
+:mod:`.seven_dof`), and simulated tracker recordings on known surfaces (:mod:`.recording`)."""
 
 from ._dataset import ConstrainedDataset
 from .arm import (
@@ -19,6 +19,7 @@ from .recording import (
     make_surface_recording,
     surface_normals,
 )
+from .seven_dof import SEVEN_DOF_CONSTRAINTS, make_seven_dof
 from .surfaces import SURFACES, TASK_MODES, make_point_on_surface
 from .synthetic import make_synthetic
 from .toy import (
@@ -37,6 +38,7 @@ __all__ = [
     "RECORDING_STROKES",
     "RECORDING_SURFACES",
     "SELECTION_MATRICES",
+    "SEVEN_DOF_CONSTRAINTS",
     "SURFACES",
     "TASK_GAIN",
     "TASK_MODES",
@@ -48,6 +50,7 @@ __all__ = [
     "linear_policy",
     "make_arm",
     "make_point_on_surface",
+    "make_seven_dof",
     "make_surface_recording",
     "make_synthetic",
     "make_toy",

@@ -1,0 +1,336 @@
+"""Table 2 on a 7-joint arm: selection constraints of 1 to 5 operational-space rows.
+
+The protocol of :mod:`cclearn.experiments.arm` on :func:`cclearn.systems.make_seven_dof`
+(the KUKA LBR iiwa 14 by default): per trial 50 training and 50 independent test
+trajectories of 50 steps, 100 basis functions. "Learn α" is a
+:class:`~cclearn.ProjectionLearner` with a state-dependent constraint on the 7-D actions
+(up to 6 hyperspherical angles per vector); "learn Λ" shares its step 1 and fits step 2
+again as a ``"selection"`` :class:`~cclearn.ConstraintModel` Ã(q) = Λ J(q) with the arm's
+6-row Jacobian, seeded with α's step-2 seed. A third, diagnostic fit, "learn Λ (true
+u_ns)", runs the same step 2 on the simulator's u_ns and u_ts: it tells the errors of
+step 1 from those of step 2. No refinement (:mod:`cclearn._refine`) is run: it keeps S
+as step 2 found it.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from .. import metrics
+from .._constraints import ConstraintModel
+from .._projection import ProjectionLearner
+from ..kinematics import iiwa14, panda
+from ..systems.seven_dof import SEVEN_DOF_CONSTRAINTS, make_seven_dof
+from ._common import (
+    FAILURE_FACTOR,
+    format_median,
+    format_value,
+    markdown_table,
+    plot_errors,
+    prepare_output,
+    projection_errors,
+    run_trials,
+    split_seed,
+    summarise,
+    trial_seeds,
+    write_json,
+    write_text,
+)
+
+__all__ = ["ARMS", "CONSTRAINTS", "GOAL", "LAMBDA_TOL", "METHODS", "NAME", "lwr_trial", "run"]
+
+NAME = "lwr"
+CONSTRAINTS = tuple(SEVEN_DOF_CONSTRAINTS)
+#: The 7-joint arms by name.
+ARMS = {"iiwa14": iiwa14, "panda": panda}
+#: Method keys and their labels in the tables.
+METHODS = {
+    "alpha": "learn α",
+    "lambda": "learn Λ",
+    "lambda_tol": "learn Λ (tol 1e-2)",
+    "lambda_true": "learn Λ (true u_ns)",
+}
+#: ``tol`` of learn Λ's rank rule: a row is kept while eq. (9) rises by at most tol × the
+#: energy Σ‖ũ_ns‖² + Σ‖ũ_ts‖²; the library's 1e-2 is the null-space energy itself of
+#: these data (see the guide ``docs/guides/arms.md``).
+LAMBDA_TOL = 3e-3
+#: The goal of the issue: S right in this share of trials, learn-Λ NPPE below this value.
+GOAL = {"s_right": 0.98, "nppe": 1e-3}
+
+
+def lwr_trial(
+    seed: int,
+    constraint: str,
+    *,
+    arm: str = "iiwa14",
+    n_trajectories: int = 50,
+    n_steps: int = 50,
+    n_basis: int = 100,
+) -> dict[str, Any]:
+    """One trial for one constraint.
+
+    Parameters
+    ----------
+    seed : int
+        Seeds the training data, the test data and the learners (independent streams).
+    constraint : str
+        A key of :data:`cclearn.systems.seven_dof.SEVEN_DOF_CONSTRAINTS`.
+    arm : {"iiwa14", "panda"}, default="iiwa14"
+    n_trajectories : int, default=50
+        Trajectories for training and (independently) for testing.
+    n_steps : int, default=50
+    n_basis : int, default=100
+
+    Returns
+    -------
+    dict
+        ``nnce``, ``seconds`` (``{"alpha", "lambda"}``) and for each method of
+        :data:`METHODS` ``{"nppe", "npoe", "n_constraints"}``.
+    """
+    chain = ARMS[arm]()
+    train_seed, test_seed, model_seed = split_seed(seed, 3)
+    options = {"arm": chain, "n_steps": n_steps}
+    train = make_seven_dof(constraint, n_trajectories, random_state=train_seed, **options)
+    test = make_seven_dof(constraint, n_trajectories, random_state=test_seed, **options)
+    jacobian = chain.jacobian_function()
+    started = time.perf_counter()
+    alpha = ProjectionLearner(
+        kind="state_dependent", n_basis=n_basis, random_state=model_seed, refine=False
+    ).fit(train.X, train.U)
+    middle = time.perf_counter()
+    U_ts, U_ns = alpha.decompose(train.X, train.U)
+    selection = {"kind": "selection", "jacobian": jacobian}
+    selection["random_state"] = alpha.constraint_.random_state
+    models = {
+        "alpha": alpha,
+        "lambda": ConstraintModel(**selection, tol=LAMBDA_TOL).fit(train.X, U_ns, U_ts),
+    }
+    ended = time.perf_counter()
+    models["lambda_tol"] = ConstraintModel(**selection).fit(train.X, U_ns, U_ts)
+    models["lambda_true"] = ConstraintModel(**selection, tol=LAMBDA_TOL).fit(
+        train.X, train.U_ns, train.U_ts
+    )
+    predicted = alpha.predict_null_space(test.X)
+    result: dict[str, Any] = {
+        "nnce": metrics.nnce(test.U_ns, predicted, test.U),
+        # the error relative to u_ns itself: NNCE divides by the variance of u, of which
+        # u_ns is a small share on these data
+        "ns_error": float(np.sum((predicted - test.U_ns) ** 2) / np.sum(test.U_ns**2)),
+        # what predicting nothing scores: ũ_ns = 0 (NNCE) and Ñ = 0 (NPPE)
+        "baseline": {
+            "nnce": metrics.nnce(test.U_ns, np.zeros_like(test.U_ns), test.U),
+            "nppe": metrics.nppe(test.N, np.zeros_like(test.N), test.Pi, test.U),
+        },
+        "seconds": {"alpha": middle - started, "lambda": ended - middle},
+    }
+    for method, model in models.items():
+        result[method] = {
+            **projection_errors(model.predict_projection(test.X), test),
+            "n_constraints": int(model.n_constraints_),
+        }
+    return result
+
+
+def run(
+    out_dir: str | os.PathLike,
+    *,
+    trials: int = 50,
+    seed: int = 0,
+    jobs: int = 2,
+    constraints: Sequence[str] = CONSTRAINTS,
+    arm: str = "iiwa14",
+    n_trajectories: int = 50,
+    n_steps: int = 50,
+    n_basis: int = 100,
+    progress: bool = True,
+) -> dict[str, Any]:
+    """Run the 7-DOF Table 2; write ``lwr.json``, ``lwr.md`` and ``lwr.png``.
+
+    Returns
+    -------
+    dict
+        The content of the JSON file: per constraint ``{"rows", "true_n_constraints",
+        "nnce": summary, "<method>": {"nppe", "npoe", "s_right"}, "n_constraints":
+        {method: [per trial]}, "seconds": {"alpha", "lambda"}, "per_trial": {…}}`` (a
+        summary is ``{"mean", "sd", "median", "failed"}``), plus ``seconds``, ``trials``,
+        ``seed``, ``arm``, the sizes and ``goal``.
+    """
+    if arm not in ARMS:
+        raise ValueError(f"arm must be one of {tuple(ARMS)}, got {arm!r}.")
+    out_dir = prepare_output(out_dir)
+    seeds = trial_seeds(seed, trials)
+    started = time.perf_counter()
+    summary: dict[str, Any] = {}
+    for constraint in constraints:
+        results = run_trials(
+            lwr_trial,
+            seeds,
+            n_jobs=jobs,
+            desc=f"lwr {constraint}",
+            progress=progress,
+            constraint=constraint,
+            arm=arm,
+            n_trajectories=n_trajectories,
+            n_steps=n_steps,
+            n_basis=n_basis,
+        )
+        rows = SEVEN_DOF_CONSTRAINTS[constraint]
+        summary[constraint] = _summarise_constraint(results, len(rows))
+        summary[constraint]["rows"] = list(rows)
+    summary.update(
+        {
+            "seconds": time.perf_counter() - started,
+            "trials": trials,
+            "seed": seed,
+            "arm": arm,
+            "n_trajectories": n_trajectories,
+            "n_steps": n_steps,
+            "n_basis": n_basis,
+            "goal": GOAL,
+        }
+    )
+    write_json(out_dir / f"{NAME}.json", summary)
+    write_text(out_dir / f"{NAME}.md", format_markdown(summary, constraints))
+    _plot(summary, constraints, out_dir)
+    return summary
+
+
+def _summarise_constraint(results: list[dict[str, Any]], true_s: int) -> dict[str, Any]:
+    entry: dict[str, Any] = {
+        "true_n_constraints": true_s,
+        "nnce": summarise(r["nnce"] for r in results),
+        "ns_error": summarise(r["ns_error"] for r in results),
+        "baseline": {m: summarise(r["baseline"][m] for r in results) for m in ("nnce", "nppe")},
+        "seconds": {
+            part: summarise(r["seconds"][part] for r in results) for part in ("alpha", "lambda")
+        },
+        "n_constraints": {
+            method: [r[method]["n_constraints"] for r in results] for method in METHODS
+        },
+        "per_trial": {
+            "nnce": [r["nnce"] for r in results],
+            "ns_error": [r["ns_error"] for r in results],
+            "baseline": {m: [r["baseline"][m] for r in results] for m in ("nnce", "nppe")},
+            **{
+                method: {m: [r[method][m] for r in results] for m in ("nppe", "npoe")}
+                for method in METHODS
+            },
+        },
+    }
+    for method in METHODS:
+        found = entry["n_constraints"][method]
+        entry[method] = {
+            **{m: summarise(r[method][m] for r in results) for m in ("nppe", "npoe")},
+            "s_right": float(np.mean([s == true_s for s in found])),
+        }
+    return entry
+
+
+def _distance_to_goal(entry: dict[str, Any]) -> str:
+    """How far learn Λ is from :data:`GOAL`, in words."""
+    lam = entry["lambda"]
+    parts = []
+    if lam["s_right"] < GOAL["s_right"]:
+        parts.append(f"S right {lam['s_right']:.0%} < {GOAL['s_right']:.0%}")
+    median = lam["nppe"]["median"]
+    if median is not None and median >= GOAL["nppe"]:
+        parts.append(f"NPPE median {median / GOAL['nppe']:.3g}× the goal")
+    return "met" if not parts else "; ".join(parts)
+
+
+def format_markdown(summary: dict[str, Any], constraints: Sequence[str]) -> str:
+    """The 7-DOF Table 2 as Markdown, raw units."""
+    header = [
+        "constraint (rows)",
+        "method",
+        "S right",
+        "S found",
+        "NNCE",
+        "ũ_ns error",
+        "NPPE",
+        "NPPE median",
+        "NPPE of Ñ = 0",
+        "NPOE",
+        "NPOE median",
+        "fit s",
+        "goal (learn Λ)",
+    ]
+    names = ("v_x", "v_y", "v_z", "ω_x", "ω_y", "ω_z")
+    table_rows = []
+    for constraint in constraints:
+        entry = summary[constraint]
+        for k, (method, label) in enumerate(METHODS.items()):
+            found = entry["n_constraints"][method]
+            seconds = {"alpha": "alpha", "lambda": "lambda"}.get(method)
+            table_rows.append(
+                [
+                    f"{constraint} ({', '.join(names[r] for r in entry['rows'])}; "
+                    f"S = {entry['true_n_constraints']})"
+                    if k == 0
+                    else "",
+                    label,
+                    f"{entry[method]['s_right']:.0%}",
+                    ", ".join(f"{s}: {found.count(s)}×" for s in sorted(set(found))),
+                    f"{format_value(entry['nnce'])} (median {format_median(entry['nnce'])})"
+                    if k == 0
+                    else "",
+                    format_median(entry["ns_error"]) if k == 0 else "",
+                    format_value(entry[method]["nppe"]),
+                    format_median(entry[method]["nppe"]),
+                    format_median(entry["baseline"]["nppe"]) if k == 0 else "",
+                    format_value(entry[method]["npoe"]),
+                    format_median(entry[method]["npoe"]),
+                    f"{entry['seconds'][seconds]['median']:.1f}" if seconds else "",
+                    _distance_to_goal(entry) if k == 0 else "",
+                ]
+            )
+    return (
+        f"# Table 2 on a 7-joint arm ({summary['arm']}; {summary['trials']} trials, seed "
+        f"{summary['seed']}, {summary['n_trajectories']} training and test trajectories of "
+        f"{summary['n_steps']} steps, {summary['n_basis']} basis functions)\n\n"
+        + markdown_table(header, table_rows)
+        + "\nErrors are raw, mean ± s.d. over trials on the test set, with the median and the "
+        f"share of failed trials (error above {FAILURE_FACTOR:g}× the median). NNCE is step "
+        "1's; learn Λ shares it. ũ_ns error: median of Σ‖ũ_ns − u_ns‖² / Σ‖u_ns‖², step 1's "
+        "error relative to the null-space motion itself. NPPE of Ñ = 0: the median NPPE of "
+        "predicting no null space at all (as NNCE of ũ_ns = 0, the share of u_ns in the "
+        "variance of u), the level below which a fit has learnt something. learn Λ uses tol "
+        f"{LAMBDA_TOL:g}; *learn Λ (tol 1e-2)* is the same fit with the library's default "
+        "tol. *learn Λ (true u_ns)* is learn Λ's step 2 on the "
+        "simulator's u_ns and u_ts, a diagnostic of step 2 alone. fit s: median seconds of "
+        "the fit (learn α: both steps; learn Λ: its step 2). Goal: S right in at least "
+        f"{GOAL['s_right']:.0%} of trials and learn-Λ NPPE below {GOAL['nppe']:g}. "
+        f"Run time {summary['seconds']:.1f} s.\n"
+    )
+
+
+def _plot(summary: dict[str, Any], constraints: Sequence[str], out_dir) -> None:
+    def mean(entry: dict[str, Any]) -> float:
+        return np.nan if entry["mean"] is None else entry["mean"]
+
+    errors = np.array(
+        [
+            [
+                [
+                    mean(summary[c]["nnce"]),
+                    mean(summary[c][method]["nppe"]),
+                    mean(summary[c][method]["npoe"]),
+                ]
+                for method in METHODS
+            ]
+            for c in constraints
+        ]
+    )
+    plot_errors(
+        errors,
+        list(constraints),
+        list(METHODS.values()),
+        ["NNCE", "NPPE", "NPOE"],
+        out_dir / f"{NAME}.png",
+        title=f"7-joint arm ({summary['arm']}), test data ({summary['trials']} trials)",
+    )
