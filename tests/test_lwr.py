@@ -129,14 +129,13 @@ def test_lwr_is_registered():
 
 
 def test_lwr_end_to_end(tmp_path):
+    # the protocol's data and step 1, learn α's constraint on 10 basis functions (fast)
     summary = lwr.run(
         tmp_path,
-        trials=2,
-        jobs=2,
+        trials=1,
+        jobs=1,
         constraints=["position"],
-        n_trajectories=12,
-        n_steps=30,
-        n_basis=20,
+        constraint_basis=10,
         progress=False,
     )
     content = json.loads((tmp_path / "lwr.json").read_text())
@@ -145,13 +144,15 @@ def test_lwr_end_to_end(tmp_path):
     entry = content["position"]
     assert entry["true_n_constraints"] == 3 and entry["rows"] == [0, 1, 2]
     for method in lwr.METHODS:
-        assert len(entry["n_constraints"][method]) == 2
-        assert 0.0 <= entry[method]["s_right"] <= 1.0
+        assert len(entry["n_constraints"][method]) == 1
+        assert entry[method]["s_right"] in (0.0, 1.0)
     # step 2 on the true components is exact: a broken selection fit fails this
-    assert entry["n_constraints"]["lambda_true"] == [3, 3]
-    assert max(entry["per_trial"]["lambda_true"]["nppe"]) < 1e-12
-    # from step 1's ũ_ns, learn Λ is good in at least one trial of two (measured: both)
-    assert min(entry["per_trial"]["lambda"]["nppe"]) < 1e-2
-    assert min(entry["per_trial"]["nnce"]) < 0.1
+    assert entry["n_constraints"]["lambda_true"] == [3]
+    assert entry["lambda_true"]["nppe"]["mean"] < 1e-12
+    # from step 1's ũ_ns (measured: NNCE 0.012 against 0.07 for ũ_ns = 0; learn Λ S = 3,
+    # NPPE 1.6e-4 against 0.07 for Ñ = 0 and 0.7 for Ñ = I)
+    assert entry["nnce"]["mean"] < 0.5 * entry["baseline"]["nnce"]["mean"]
+    assert entry["n_constraints"]["lambda"] == [3]
+    assert entry["lambda"]["nppe"]["mean"] < 1e-3
     table = (tmp_path / "lwr.md").read_text()
     assert "learn Λ (true u_ns)" in table and "v_x, v_y, v_z; S = 3" in table

@@ -71,6 +71,7 @@ def lwr_trial(
     n_trajectories: int = 50,
     n_steps: int = 50,
     n_basis: int = 100,
+    constraint_basis: int | None = None,
 ) -> dict[str, Any]:
     """One trial for one constraint.
 
@@ -85,6 +86,9 @@ def lwr_trial(
         Trajectories for training and (independently) for testing.
     n_steps : int, default=50
     n_basis : int, default=100
+    constraint_basis : int or None, default=None
+        Basis functions of learn α's constraint; None uses step 1's (the paper's
+        protocol). A small one makes learn α fast (for the tests).
 
     Returns
     -------
@@ -100,7 +104,11 @@ def lwr_trial(
     jacobian = chain.jacobian_function()
     started = time.perf_counter()
     alpha = ProjectionLearner(
-        kind="state_dependent", n_basis=n_basis, random_state=model_seed, refine=False
+        kind="state_dependent",
+        n_basis=n_basis,
+        constraint_basis=constraint_basis,
+        random_state=model_seed,
+        refine=False,
     ).fit(train.X, train.U)
     middle = time.perf_counter()
     U_ts, U_ns = alpha.decompose(train.X, train.U)
@@ -147,6 +155,7 @@ def run(
     n_trajectories: int = 50,
     n_steps: int = 50,
     n_basis: int = 100,
+    constraint_basis: int | None = None,
     progress: bool = True,
 ) -> dict[str, Any]:
     """Run the 7-DOF Table 2; write ``lwr.json``, ``lwr.md`` and ``lwr.png``.
@@ -178,6 +187,7 @@ def run(
             n_trajectories=n_trajectories,
             n_steps=n_steps,
             n_basis=n_basis,
+            constraint_basis=constraint_basis,
         )
         rows = SEVEN_DOF_CONSTRAINTS[constraint]
         summary[constraint] = _summarise_constraint(results, len(rows))
@@ -191,6 +201,7 @@ def run(
             "n_trajectories": n_trajectories,
             "n_steps": n_steps,
             "n_basis": n_basis,
+            "constraint_basis": constraint_basis,
             "goal": GOAL,
         }
     )
@@ -237,9 +248,11 @@ def _distance_to_goal(entry: dict[str, Any]) -> str:
     parts = []
     if lam["s_right"] < GOAL["s_right"]:
         parts.append(f"S right {lam['s_right']:.0%} < {GOAL['s_right']:.0%}")
-    median = lam["nppe"]["median"]
-    if median is not None and median >= GOAL["nppe"]:
-        parts.append(f"NPPE median {median / GOAL['nppe']:.3g}× the goal")
+    mean, median = lam["nppe"]["mean"], lam["nppe"]["median"]
+    if mean is not None and mean >= GOAL["nppe"]:
+        parts.append(
+            f"NPPE mean {mean / GOAL['nppe']:.3g}×, median {median / GOAL['nppe']:.3g}× the goal"
+        )
     return "met" if not parts else "; ".join(parts)
 
 
