@@ -29,6 +29,7 @@ def reproduce_names() -> list[str]:
         "compare",
         "surfaces",
         "wiping",
+        "lwr",
         "all",
     ]
 
@@ -90,10 +91,11 @@ def reproduce(
     trajectories: Fig. 7; adapt: a learnt constraint and policy carried to a new
     constraint and a new task (§2); compare: the iterative against the closed-form
     constraint estimator; surfaces: curved-surface recordings; wiping: the paper's
-    motivation on a 7-joint arm (tables at new tilts and centres). Writes
-    DIR/<name>.json, DIR/<name>.md (the paper's values beside ours) and DIR/<name>.png.
-    With --backend dask the trials run on a Dask cluster (the one at --scheduler, or a
-    local one).
+    motivation on a 7-joint arm (tables at new tilts and centres); lwr: Table 2 on a
+    7-joint arm (the KUKA LBR iiwa 14), constraints of 1 to 5 operational-space rows.
+    Writes DIR/<name>.json, DIR/<name>.md (the paper's values beside ours) and
+    DIR/<name>.png. With --backend dask the trials run on a Dask cluster (the one at
+    --scheduler, or a local one).
     """
     from ..experiments import EXPERIMENTS
     from ..experiments._common import trial_backend

@@ -19,6 +19,7 @@ name                      paper                                            modul
 ``compare``               iterative (Algorithm 1) against closed-form Ã     :mod:`.compare`
 ``surfaces``              beyond it: S and normals on curved recordings    :mod:`.surfaces`
 ``wiping``                §2 on a 7-joint arm: wiping tables never shown   :mod:`.wiping`
+``lwr``                   Table 2 on a 7-joint arm, S = 1 to 5              :mod:`.lwr`
 ``demo``                  Table 2 in one short run (``cclearn demo``)      :mod:`.demo`
 ========================  ===============================================  ==================
 
@@ -42,6 +43,7 @@ from . import (
     arm,
     compare,
     demo,
+    lwr,
     rank,
     surfaces,
     sweep_noise,
@@ -57,6 +59,7 @@ __all__ = [
     "arm",
     "compare",
     "demo",
+    "lwr",
     "rank",
     "surfaces",
     "sweep_noise",
@@ -80,4 +83,5 @@ EXPERIMENTS: dict[str, Callable[..., dict[str, Any]]] = {
     compare.NAME: compare.run,
     surfaces.NAME: surfaces.run,
     wiping.NAME: wiping.run,
+    lwr.NAME: lwr.run,
 }
