@@ -260,3 +260,19 @@ def test_surfaces_experiment_end_to_end(tmp_path):
     assert content["trials"][1]["constant, noise rule"]["n_constraints"] == 3
     assert "| constant, held-out rule | all | 2/2 |" in (tmp_path / "surfaces.md").read_text()
     assert (tmp_path / "surfaces.png").read_bytes().startswith(b"\x89PNG")
+
+
+def test_median_angle_is_constraint_angle_per_sample(tmp_path):
+    # the vectorised median agrees with constraint_angle sample by sample, for one and two
+    # state-dependent rows and for a constant model
+    data = make_surface_recording("saddle", "free", random_state=2)
+    recording = _load(data, tmp_path)
+    X, truth = recording.X[:300], data.normals(recording.X[:300])
+    for kind, S in (("state_dependent", 1), ("state_dependent", 2), ("state_independent", 1)):
+        fit = recordings.fit_surface(X, recording.U[:300], kind=kind, n_constraints=S)
+        rows = fit.model.predict_constraint(X if kind == "state_dependent" else X[:1])
+        rows = np.broadcast_to(rows, (len(X),) + rows.shape[1:])
+        expected = np.median(
+            [recordings.constraint_angle(r, n) for r, n in zip(rows, truth, strict=True)]
+        )
+        assert_allclose(_median_angle(fit.model, X, truth), expected, rtol=1e-9, atol=1e-9)

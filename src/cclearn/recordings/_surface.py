@@ -24,7 +24,7 @@ from .._validation import (
     check_nonnegative_float,
     check_positive_int,
 )
-from ._geometry import QuadricSurface, constraint_angle, fit_quadric, plane_normal
+from ._geometry import QuadricSurface, fit_quadric, plane_normal
 from ._loading import Recording
 
 __all__ = [
@@ -340,13 +340,22 @@ class SurfaceValidation:
 
 
 def _median_angle(model: ConstraintModel, X: NDArray, normals: NDArray) -> float:
-    """Median angle between the learnt constraint at X and normals of shape (n, d)."""
+    """Median over samples of the degrees between the span of the learnt constraint rows
+    at X and normals of shape (n, d) (:func:`~cclearn.recordings.constraint_angle`,
+    vectorised); NaN if S = 0."""
     if model.kind == "state_dependent":
         rows = model.predict_constraint(X)
     else:
         first = model.predict_constraint(X[:1])[0]
         rows = np.broadcast_to(first, (X.shape[0],) + first.shape)
-    return float(np.median([constraint_angle(r, n) for r, n in zip(rows, normals, strict=True)]))
+    if rows.shape[1] == 0:
+        return float("nan")
+    basis = np.linalg.qr(np.swapaxes(rows, 1, 2))[0]  # (n, d, S): orthonormal span
+    unit = normals / np.linalg.norm(normals, axis=1, keepdims=True)
+    along = np.einsum("nds,nd->ns", basis, unit)
+    outside = unit - np.einsum("nds,ns->nd", basis, along)
+    angles = np.arctan2(np.linalg.norm(outside, axis=1), np.linalg.norm(along, axis=1))
+    return float(np.degrees(np.median(angles)))
 
 
 def validate_surface(
