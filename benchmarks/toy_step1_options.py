@@ -33,8 +33,7 @@ def trial(seed: int, policy: str, options: dict) -> dict:
     started = time.perf_counter()
     model = ProjectionLearner(
         kind="state_independent",
-        null_space=step1,
-        linear_features=linear,
+        null_space=step1,  # linear_features lives on step 1 only (step 2 has no such option)
         refine="auto",
         random_state=model_seed,
     ).fit(train.X, train.U)

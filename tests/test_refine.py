@@ -5,8 +5,9 @@ import pytest
 from numpy.testing import assert_allclose
 
 from cclearn import ConstraintModel, NullSpaceComponent, ProjectionLearner
-from cclearn._refine import _angle_problem, refine_constraint
-from cclearn.experiments._common import projection_errors
+from cclearn._refine import _angle_problem, held_out_error, refine_constraint
+from cclearn.experiments._common import projection_errors, trial_seeds
+from cclearn.experiments.toy import toy_trial
 from cclearn.systems import ThreeLinkArm, make_arm, make_toy
 
 
@@ -90,3 +91,45 @@ def test_refine_option_is_checked():
         ProjectionLearner("state_independent", 6, method="closed_form", refine=True).fit(
             data.X, data.U
         )
+
+
+def test_held_out_error_matches_a_least_squares_fit_per_block():
+    rng = np.random.default_rng(0)
+    smooth = np.linalg.qr(rng.standard_normal((23, 5)))[0]
+    Y = rng.standard_normal((23, 2))
+    expected = 0.0
+    edges = np.linspace(0, 23, 5).astype(int)  # contiguous blocks, as in step 1
+    for lo, hi in zip(edges[:-1], edges[1:], strict=True):
+        block = np.arange(lo, hi)
+        train = np.setdiff1d(np.arange(23), block)
+        coefficients = np.linalg.lstsq(smooth[train], Y[train], rcond=None)[0]
+        expected += np.sum((Y[block] - smooth[block] @ coefficients) ** 2)
+    assert_allclose(held_out_error(smooth, Y, 4), expected, rtol=1e-10)
+
+
+def test_refinement_uses_the_candidate_basis_that_best_predicts_the_projected_actions():
+    data = make_toy(150, "sinusoidal", random_state=5)
+    model = ProjectionLearner(
+        "state_independent", (16, 36), width_scale=(0.5, 1.0), random_state=0
+    ).fit(data.X, data.U)
+    costs = model.refinement_["basis_costs"]
+    step1 = model.null_space_
+    assert len(costs) == len(step1.candidates_) == 4
+    chosen = step1.candidates_.index((step1.n_basis_, step1.width_scale_))
+    assert chosen == int(np.argmin(costs))
+    assert model.refinement_["basis"] == [step1.n_basis_, step1.width_scale_]
+    # step 1 now is that candidate's fit, with the refined ũ_ns as weights
+    assert step1.weights_.shape == (2, step1.basis_.n_features)
+    assert step1.basis_.n_basis == step1.n_basis_
+    # a single basis: no choice
+    single = ProjectionLearner("state_independent", 16, random_state=0).fit(data.X, data.U)
+    assert single.refinement_["basis_costs"] is None
+
+
+def test_sinusoidal_toy_trial_with_a_basis_too_coarse_for_the_refinement():
+    """Table 1's trial 39: step 1's held-out cost of eq. (5) picks 25 RBFs at width 0.5,
+    which leave 0.3% of Σ‖u‖² of Nu unexplained; refined with them, the constraint ended
+    2.9° off (NPPE 4.2e-3). Refined with the basis that best predicts Ñu on held-out
+    rows, it is learnt like the other trials."""
+    result = toy_trial(trial_seeds(0, 50)[39], "sinusoidal", variant="selected")
+    assert result["nppe"] < 1e-4

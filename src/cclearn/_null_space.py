@@ -103,6 +103,18 @@ def _candidates(value) -> tuple:
     return (value,)
 
 
+def _fitted_attributes(estimator) -> dict:
+    """The attributes a fit of ``estimator`` set (public names ending in ``_``), except
+    the records of a basis search, which belong to the estimator that ran it."""
+    return {
+        name: value
+        for name, value in vars(estimator).items()
+        if name.endswith("_")
+        and not name.startswith("_")
+        and name not in ("candidates_", "selection_costs_")
+    }
+
+
 def null_space_residuals(
     weights: NDArray[np.float64], features: NDArray[np.float64], U: NDArray[np.float64]
 ) -> StructuredResiduals:
@@ -319,7 +331,9 @@ class NullSpaceComponent(ActionEstimator):
     basis_ : RadialBasis
         The fitted basis.
     n_basis_, width_scale_ : int, float
-        The basis size and width used (the chosen ones when candidates were given).
+        The basis size and width used (the chosen ones when candidates were given). A
+        refinement (:func:`~cclearn.refine_with_null_space`) may then switch to another
+        candidate's fit, the one whose basis best predicts Ñ u on held-out rows.
     candidates_ : list of (int, float)
         The (n_basis, width_scale) combinations tried, in order.
     selection_costs_ : ndarray of shape (n_candidates,)
@@ -450,6 +464,7 @@ class NullSpaceComponent(ActionEstimator):
             )
         rng = make_rng(self.random_state)
         grid = [(n_basis, width) for n_basis in sizes for width in widths]
+        self._candidate_fits = None
         if len(grid) == 1:
             self._fit_one(X, U, *grid[0], rng)
             self.selection_costs_ = np.array([self.validation_cost_])
@@ -463,13 +478,22 @@ class NullSpaceComponent(ActionEstimator):
                 candidate._fit_one(X, U, n_basis, width, make_rng(seed))
                 fitted.append(candidate)
             costs = np.array([candidate.validation_cost_ for candidate in fitted])
-            best = fitted[int(np.argmin(costs))]
-            for name, value in vars(best).items():
-                if name.endswith("_") and not name.startswith("_"):
-                    setattr(self, name, value)
+            # every candidate's fit is kept (privately, not saved with the model): the
+            # refinement chooses its smooth basis among them (cclearn._refine)
+            self._candidate_fits = [_fitted_attributes(candidate) for candidate in fitted]
+            self._adopt_candidate(int(np.argmin(costs)))
             self.selection_costs_ = costs
         self.candidates_ = grid
         return self
+
+    def _adopt_candidate(self, index: int) -> None:
+        """Make the fit of candidate ``index`` (of ``candidates_``) the fitted model.
+
+        Only the attributes of that candidate's own fit change; ``candidates_`` and
+        ``selection_costs_`` stay those of the whole search.
+        """
+        for name, value in self._candidate_fits[index].items():
+            setattr(self, name, value)
 
     def _fit_one(self, X, U, n_basis: int, width_scale: float, rng) -> None:
         self.n_basis_, self.width_scale_ = n_basis, width_scale
@@ -596,12 +620,24 @@ class NullSpaceComponent(ActionEstimator):
         valid = [i for i, e in enumerate(energies) if e >= threshold] or range(len(candidates))
         return min(valid, key=lambda i: candidates[i].cost / max(energies[i], 1e-300))
 
-    def _smooth_coordinates(self, X) -> tuple[_Spectral, int]:
-        """Spectral coordinates of the fitted basis on (training) states X and the rank
-        of the fitted model (the largest rank a fold chose)."""
-        features = self.basis_.transform(X)
-        spectral = _Spectral(features, self._n_linear(features))
-        return spectral, min(int(np.max(self.ranks_)), spectral.rank(self.rcond))
+    def _smooth_coordinates(self, X, candidate: int | None = None) -> tuple[_Spectral, int]:
+        """Spectral coordinates of a fitted basis on (training) states X and the rank of
+        its model (the largest rank a fold chose).
+
+        The basis is the fitted one, or with ``candidate`` the one of that candidate (an
+        index into ``candidates_``; see :meth:`_candidate_count`).
+        """
+        fit = vars(self) if candidate is None else self._candidate_fits[candidate]
+        features = fit["basis_"].transform(X)
+        n_linear = features.shape[1] - fit["n_basis_"] if self.linear_features else 0
+        spectral = _Spectral(features, n_linear)
+        return spectral, min(int(np.max(fit["ranks_"])), spectral.rank(self.rcond))
+
+    def _candidate_count(self) -> int:
+        """How many candidate fits :meth:`_smooth_coordinates` can use: 0 when step 1 had
+        a single candidate, or was loaded from a file (the candidates are not saved)."""
+        fits = getattr(self, "_candidate_fits", None)
+        return 0 if fits is None else len(fits)
 
     # --------------------------------------------------------------- prediction
     def predict(self, X: ArrayLike) -> NDArray[np.float64]:

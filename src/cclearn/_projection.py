@@ -128,10 +128,14 @@ class ProjectionLearner(ActionEstimator):
     Attributes
     ----------
     null_space_ : NullSpaceComponent
-        Fitted step 1 (after a refinement, its ``weights_`` are the refined ũ_ns).
+        Fitted step 1 (after a refinement, the fit of the candidate basis it used, with
+        the refined ũ_ns as ``weights_``).
     refinement_ : dict or None
         ``cost_before`` and ``cost_after`` (the unexplained share of Ñ u, see
-        :mod:`cclearn._refine`) and ``n_evaluations``; None when not refined.
+        :mod:`cclearn._refine`), ``n_evaluations``, ``reason``, ``basis`` (n_basis,
+        width_scale of the smooth functions used) and ``basis_costs`` (the held-out cost
+        of each of step 1's candidates, in the order of ``null_space_.candidates_``, or
+        None without a basis search); None when not refined.
     constraint_ : ConstraintModel or ClosedFormConstraint
         Fitted step 2.
     n_constraints_ : int
@@ -372,6 +376,12 @@ class ProjectionLearner(ActionEstimator):
                 "cost_after": result.cost_after,
                 "n_evaluations": result.n_evaluations,
                 "reason": result.reason,
+                # the basis of the smooth functions: step 1's candidate with the lowest
+                # held-out cost of explaining Ñ u (its fit is now null_space_'s)
+                "basis": [int(self.null_space_.n_basis_), float(self.null_space_.width_scale_)],
+                "basis_costs": (
+                    None if result.basis_costs is None else result.basis_costs.tolist()
+                ),
             }
         self._set_iterations()
         return self

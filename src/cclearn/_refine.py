@@ -20,6 +20,20 @@ closed form for each θ). It starts from the step-2 fit and keeps its number of 
 Unlike eq. (5) and eqs. (7)–(9) it uses u directly, not the estimate ũ_ns, so the errors of
 step 1 do not carry into Ñ; the refined ũ_ns is then C z(x).
 
+Which smooth functions: when step 1 searched several bases, it kept the one with the lowest
+held-out cost of eq. (5), a noisy criterion (eq. (5) has many near-zero-cost solutions).
+The refinement asks its own question instead: which basis predicts Ñu on rows it was not
+fitted to. This matters because E(θ) is biased by whatever part of the true Nu the basis
+cannot represent: with r_ns that unexplained part at the true θ and r_ts that of the
+task-space component turned into the null space by a small tilt δ, E ≈ ‖r_ns + δ r_ts‖²
+is least at δ ≈ −⟨r_ns, r_ts⟩ / ‖r_ts‖², a tilt set by the chance correlation of the two,
+growing with ‖r_ns‖ (measured on the 2-D toy with the sinusoidal policy: a basis leaving
+0.3% of Σ‖u‖² unexplained at the true angle put the minimum 2.8° off, one leaving 0.005%
+put it 0.1° off). Each candidate is therefore scored by the cross-validated error of the
+least-squares fit of Ñu (Ñ from step 2) on its smooth functions, on the same contiguous
+blocks of rows as step 1, and the refinement uses the best (see
+:func:`smooth_basis_costs`).
+
 Fitted: for the constant and state-dependent kinds θ are the angle weights W_s of the rows,
 by cclearn's Levenberg–Marquardt with the analytic Jacobian (see :func:`_angle_problem`;
 checked against finite differences in the tests); for the selection kind θ = Λ (a handful
@@ -46,7 +60,9 @@ __all__ = [
     "REFINE_SAMPLES",
     "Refinement",
     "refine_constraint",
+    "held_out_error",
     "refine_with_null_space",
+    "smooth_basis_costs",
 ]
 
 #: Constraint kinds :func:`refine_constraint` supports.
@@ -58,6 +74,13 @@ _GRAM_RIDGE = 1e-10
 #: The refinement uses at most this many (randomly chosen) training rows: its Jacobian is
 #: held whole, (rows × n_action) × (parameters).
 REFINE_SAMPLES = 20_000
+# Candidate bases whose held-out costs (shares of Σ‖u‖²) differ by less than this are
+# equally good, and step 1's choice is kept: such differences are rounding (the costs of
+# exactly representable null-space components are ~1e-28).
+_COST_TIE = 1e-12
+# Least-squares fits on the training blocks drop directions whose squared singular value
+# there is below this (directions that live almost only on the held-out block).
+_CV_RCOND = 1e-10
 # scipy.optimize.least_squares' status codes as STOP_REASONS keys
 _LEAST_SQUARES_REASONS = {0: "max_iter", 1: "gtol", 2: "ftol", 3: "xtol", 4: "ftol"}
 
@@ -77,6 +100,11 @@ class Refinement:
     coefficients : ndarray of shape (n_action, k)
         C, the smooth null-space model in the coordinates Z: ũ_ns = Z Cᵀ on the training
         states.
+    basis_costs : ndarray of shape (n_candidates,) or None
+        Held-out cost of each of step 1's candidate bases (:func:`smooth_basis_costs`);
+        None when there was no choice (set by :func:`refine_with_null_space`).
+    basis : int or None
+        The index of the candidate whose basis gave Z (None: step 1's fitted basis).
     """
 
     cost_before: float
@@ -84,6 +112,8 @@ class Refinement:
     n_evaluations: int
     reason: str
     coefficients: NDArray[np.float64]
+    basis_costs: NDArray[np.float64] | None = None
+    basis: int | None = None
 
 
 def _angle_problem(constraint, X, U, smooth):
@@ -200,15 +230,98 @@ def refine_constraint(constraint, X, U, smooth) -> Refinement:
     return Refinement(before, min(after, before), n_evaluations, reason, (smooth.T @ projected).T)
 
 
+def _projected_actions(constraint, X, U) -> NDArray[np.float64]:
+    """Ñ(x_n) u_n for the fitted ``constraint``, shape (n_samples, n_action)."""
+    rows = constraint._rows(X)
+    return U - np.einsum("nsq,nsr,nr->nq", rows, rows, U)
+
+
+def held_out_error(smooth, Y, n_folds: int) -> float:
+    """Cross-validated error of the least-squares fit of Y on the columns of ``smooth``.
+
+    The rows are cut into ``n_folds`` contiguous blocks; each block is predicted from the
+    fit on the others. Because the columns of ``smooth`` are orthonormal on all rows, the
+    Gram matrix of the other blocks is I − Z_hᵀZ_h (Z_h the block's rows), so each fold
+    costs one small solve.
+
+    Parameters
+    ----------
+    smooth : ndarray of shape (n_samples, k)
+        Orthonormal columns.
+    Y : ndarray of shape (n_samples, n_action)
+    n_folds : int
+        At least 2, at most ``n_samples``.
+
+    Returns
+    -------
+    float
+        Σ over blocks of ‖Y_h − Z_h C_h‖², C_h fitted without block h.
+    """
+    n_samples, k = smooth.shape
+    total = smooth.T @ Y
+    edges = np.linspace(0, n_samples, n_folds + 1).astype(int)
+    error = 0.0
+    for lo, hi in zip(edges[:-1], edges[1:], strict=True):
+        block, targets = smooth[lo:hi], Y[lo:hi]
+        gram = np.eye(k) - block.T @ block
+        coefficients = np.linalg.lstsq(gram, total - block.T @ targets, rcond=_CV_RCOND)[0]
+        error += float(np.sum((targets - block @ coefficients) ** 2))
+    return error
+
+
+def smooth_basis_costs(constraint, null_space, X, U) -> NDArray[np.float64]:
+    """Held-out cost of explaining Ñu by each of step 1's candidate bases.
+
+    For each candidate of a basis search in ``null_space`` (``n_basis`` or
+    ``width_scale`` given as sequences), the smooth functions are that candidate's basis
+    on X in its spectral coordinates, up to the rank its fit chose, and the cost is
+    :func:`held_out_error` of Ñu on them, over ``null_space.n_folds`` blocks, divided by
+    Σ‖u‖².
+
+    Parameters
+    ----------
+    constraint : ConstraintModel
+        Fitted; gives Ñ.
+    null_space : NullSpaceComponent
+        Fitted with several candidate bases, in this session (the candidates' fits are
+        not saved with a model).
+    X, U : ndarray
+        Validated training data.
+
+    Returns
+    -------
+    ndarray of shape (n_candidates,)
+        In the order of ``null_space.candidates_``.
+    """
+    projected = _projected_actions(constraint, X, U)
+    n_folds = min(int(null_space.n_folds), len(X))
+    total = max(float(np.sum(U**2)), 1e-300)
+    costs = []
+    for index in range(null_space._candidate_count()):
+        spectral, k = null_space._smooth_coordinates(X, index)
+        costs.append(held_out_error(spectral.left[:, :k], projected, n_folds) / total)
+    return np.array(costs)
+
+
+def _choose_basis(null_space, costs) -> int:
+    """The candidate with the lowest cost, unless step 1's own choice ties with it."""
+    fitted = null_space.candidates_.index((null_space.n_basis_, null_space.width_scale_))
+    best = int(np.argmin(costs))
+    return best if costs[best] < costs[fitted] - _COST_TIE else fitted
+
+
 def refine_with_null_space(
     constraint, null_space, X, U, random_state=None, *, update_null_space: bool = True
 ) -> Refinement | None:
     """Refine ``constraint`` with the smooth basis of a fitted step 1, in place.
 
     The smooth functions are ``null_space``'s basis on X in its spectral coordinates, up
-    to the rank it chose; with ``update_null_space`` the weights of ``null_space`` become
-    the refined ũ_ns (the smooth fit of Ñ u). At most :data:`REFINE_SAMPLES` rows (a
-    random subset) are used.
+    to the rank it chose. When step 1 searched several bases (and was fitted in this
+    session), the basis is instead the candidate's with the lowest
+    :func:`smooth_basis_costs` at step 2's Ñ (step 1's choice when they tie). With
+    ``update_null_space`` the fit of ``null_space`` becomes that candidate's, with the
+    refined ũ_ns (the smooth fit of Ñ u) as its weights. At most :data:`REFINE_SAMPLES`
+    rows (a random subset) are used.
 
     Parameters
     ----------
@@ -238,8 +351,15 @@ def refine_with_null_space(
     # (the SVD of the smooth basis differed in its last bits between 1 and 2 threads
     # with NumPy 1.24's OpenBLAS)
     with single_threaded_blas():
-        spectral, k = null_space._smooth_coordinates(X)
+        costs, choice = None, None
+        if null_space._candidate_count() > 1:
+            costs = smooth_basis_costs(constraint, null_space, X, U)
+            choice = _choose_basis(null_space, costs)
+        spectral, k = null_space._smooth_coordinates(X, choice)
         result = refine_constraint(constraint, X, U, spectral.left[:, :k])
+    result.basis_costs, result.basis = costs, choice
     if update_null_space:
+        if choice is not None:
+            null_space._adopt_candidate(choice)
         null_space.weights_ = spectral.to_weights(result.coefficients)
     return result
