@@ -244,12 +244,12 @@ def test_results_table_matches_the_json(row):
 
 
 def test_the_claim_under_the_table():
-    # "cclearn is at or below the paper's mean in every row but one, the sinusoidal toy
-    # policy"
+    # "cclearn is at or below the paper's mean in every row"
+    assert "at or below the paper's mean in every\nrow;" in README.read_text(encoding="utf-8")
     above = [
         row for row, spec in ROWS.items() if sources(*spec)[0]["mean"] > sources(*spec)[2]["mean"]
     ]
-    assert above == ["toy, sinusoidal policy"]
+    assert above == []
 
 
 def test_the_toy_basis_choice_named_above_the_table():
