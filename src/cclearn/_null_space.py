@@ -45,6 +45,23 @@ measured facts shape the estimator (``benchmarks/step1_solvers.py``):
 
 This replaces the ridge penalty of earlier versions, which held the weights away from the
 good solutions (measured on arm xθ: training cost 0.85 with it against 6e-4 without).
+
+Null spaces of two or more dimensions (beyond the paper)
+--------------------------------------------------------
+With one free direction, ũ_n ⟂ every task direction seen near x_n leaves only ũ = u_ns or
+ũ = 0. With two or more, eq. (5) is zero on the whole sphere of diameter u_ns *inside* the
+null space: every ũ = P u_ns, P the projection onto a line of the null space, is a
+zero-cost solution, and a fit that lands on one of them loses null-space motion that step 2
+then explains with extra constraints. Among those solutions the true one has the largest
+norm, which on the zero-cost set (ũᵀ(u − ũ) = 0) is the least task-space energy
+Σ‖u − ũ‖² = Σ‖u‖² − Σ‖ũ‖². ``task_weight`` = τ adds τ Σ_n ‖u_n − ũ_n‖² to eq. (5) in
+every fit of the continuation (not in the held-out costs that choose the rank, nor in
+the final iterations at the chosen rank): a small τ picks the largest solution, and the
+last iterations without it remove most of its O(τ) pull towards u (which lies in the
+constraint's rows and so tilts step 2). It is off by default (the
+paper's problems have one free direction); on the 7-joint arm under one constraint (six
+free directions) τ = 1e-5 took step 1's error from 0.75 to 0.02 of the null-space energy
+in two of three seeds and gave S = 1 in all three (``benchmarks/lwr_step1.py``).
 """
 
 from __future__ import annotations
@@ -92,6 +109,11 @@ _REFINE_ITER = 30
 _PATIENCE = 2
 # Iterations of the final polish on all rows, used only when paths were subsampled.
 _POLISH_ITER = 20
+#: The task weights ``task_weight="auto"`` fits, and the one it keeps is that with the
+#: largest ũ_ns energy among those whose held-out cost is within ENERGY_COST_FACTOR× the
+#: lowest (see the module notes).
+AUTO_TASK_WEIGHTS = (0.0, 1e-5)
+ENERGY_COST_FACTOR = 10.0
 
 
 def _candidates(value) -> tuple:
@@ -145,6 +167,48 @@ def null_space_residuals(
 
 def _cost(weights, features, U) -> float:
     return float(np.sum(null_space_residuals(weights, features, U).residuals ** 2))
+
+
+class _TaskEnergy:
+    """τ Σ_n ‖u_n − C z_n‖² as extra residual rows of the structured form of eq. (5).
+
+    With Z = Q R (thin QR), Σ_n ‖u_n − C z_n‖² = ‖Qᵀ U − R Cᵀ‖² + const, so k · P extra
+    rows suffice (k columns of Z, P action dimensions), however many samples there are:
+    row (j, p) has the residual √τ ((QᵀU)_{jp} − C_p · R_j), features R_j and
+    g = −√τ e_p. The constant ‖(I − QQᵀ) U‖² is left out of the cost.
+    """
+
+    def __init__(self, Z, U, weight: float):
+        n_action = U.shape[1]
+        basis, triangle = np.linalg.qr(Z)
+        self.scale = np.sqrt(weight)
+        self.targets = (basis.T @ U).ravel()  # row (j, p) at j · P + p
+        self.features = np.repeat(triangle, n_action, axis=0)
+        self.outputs = np.tile(np.arange(n_action), triangle.shape[0])
+        self.g = np.zeros((len(self.outputs), 1, n_action))
+        self.g[np.arange(len(self.outputs)), 0, self.outputs] = -self.scale
+
+    def residuals(self, weights) -> NDArray[np.float64]:
+        """Shape (k · P, 1)."""
+        predicted = np.einsum("rk,rk->r", self.features, weights[self.outputs])
+        return (self.scale * (self.targets - predicted))[:, None]
+
+
+def _step1_problem(Z, U, task_weight: float):
+    """``evaluate`` and ``features`` of :func:`~cclearn._optimize.minimise` for eq. (5) on
+    the coordinates Z, with the task-energy term when ``task_weight`` > 0."""
+    if task_weight <= 0:
+        return functools.partial(null_space_residuals, features=Z, U=U), Z
+    extra = _TaskEnergy(Z, U, task_weight)
+
+    def evaluate(weights):
+        base = null_space_residuals(weights, Z, U)
+        return StructuredResiduals(
+            np.vstack([base.residuals, extra.residuals(weights)]),
+            np.concatenate([base.g, extra.g]),
+        )
+
+    return evaluate, np.vstack([Z, extra.features])
 
 
 def spectral_stages(spectral, first_rcond: float, growth: float, rcond: float) -> list[int]:
@@ -234,8 +298,9 @@ class _Path:
     once that cost has not improved for ``_PATIENCE`` stages.
     """
 
-    def __init__(self, estimator, features, U, stages, start, held_out):
+    def __init__(self, estimator, features, U, stages, start, held_out, task_weight=0.0):
         self.U = U
+        self.task_weight = float(task_weight)
         self.spectral = _Spectral(features, estimator._n_linear(features))
         usable = max(self.spectral.rank(), 1)
         self.n_iter = 0
@@ -255,15 +320,18 @@ class _Path:
         self.ranks = [c.shape[1] for c in self.coefficients]
         self.complete = len(self.coefficients) == len(ranks)
 
-    def _run(self, k: int, start, max_iter: int) -> LMResult:
-        result = _fit_rank(self.spectral, k, self.U, start, max_iter)
+    def _run(self, k: int, start, max_iter: int, task_weight: float | None = None) -> LMResult:
+        weight = self.task_weight if task_weight is None else task_weight
+        result = _fit_rank(self.spectral, k, self.U, start, max_iter, weight)
         self.n_iter += result.n_iter
         return result
 
     def refine(self, stage: int, max_iter: int) -> NDArray[np.float64]:
-        """W of stage ``stage`` after up to ``max_iter`` more iterations at its rank."""
+        """W of stage ``stage`` after up to ``max_iter`` more iterations at its rank, of
+        eq. (5) alone (without the task-energy term, whose pull towards u would tilt the
+        constraint that step 2 learns)."""
         coefficients = self.coefficients[stage]
-        result = self._run(coefficients.shape[1], coefficients, max_iter)
+        result = self._run(coefficients.shape[1], coefficients, max_iter, task_weight=0.0)
         return self.spectral.to_weights(result.weights)
 
 
@@ -272,19 +340,19 @@ def _rank_options(U) -> dict:
     return {"ftol": 1e-12, "xtol": 1e-12, "cost_floor": 1e-24 * float(np.sum(U**2))}
 
 
-def _rank_problem(Z, U, start, rows):
+def _rank_problem(Z, U, task_weight, start, rows):
     """Eq. (5) in the spectral coordinates Z on ``rows``, from ``start`` (the problem of
     :func:`~cclearn._optimize.screen_and_refine`)."""
-    Z = Z[rows]
-    return functools.partial(null_space_residuals, features=Z, U=U[rows]), Z, start
+    evaluate, features = _step1_problem(Z[rows], U[rows], task_weight)
+    return evaluate, features, start
 
 
-def _fit_rank(spectral: _Spectral, k: int, U, start, max_iter: int) -> LMResult:
+def _fit_rank(
+    spectral: _Spectral, k: int, U, start, max_iter: int, task_weight: float = 0.0
+) -> LMResult:
     """Levenberg–Marquardt on eq. (5) in the k leading spectral coordinates."""
-    Z = spectral.left[:, :k]
-    return minimise(
-        lambda c: null_space_residuals(c, Z, U), Z, start, max_iter=max_iter, **_rank_options(U)
-    )
+    evaluate, features = _step1_problem(spectral.left[:, :k], U, task_weight)
+    return minimise(evaluate, features, start, max_iter=max_iter, **_rank_options(U))
 
 
 class NullSpaceComponent(ActionEstimator):
@@ -323,6 +391,13 @@ class NullSpaceComponent(ActionEstimator):
     min_energy : float, default=0.01
         First-stage fits whose ũ_ns carries less than this share of the energy Σ‖u‖²
         are taken for the degenerate solution ũ → 0 and passed over (unless all are).
+    task_weight : float or "auto", default=0.0
+        τ ≥ 0: add τ Σ‖u − ũ_ns‖² to eq. (5) in the fits (not in the held-out costs).
+        For null spaces of two or more dimensions, where eq. (5) cannot tell u_ns from
+        its projections onto parts of the null space (module notes). ``"auto"`` fits
+        each of ``AUTO_TASK_WEIGHTS`` (0 and 1e-5) and keeps the largest ũ_ns among the
+        fits whose held-out cost is within ``ENERGY_COST_FACTOR`` (10×) of the lowest.
+        0 is the paper's objective.
     random_state : int, RandomState instance or None, default=None
         Seeds k-means and the random starts.
 
@@ -351,6 +426,8 @@ class NullSpaceComponent(ActionEstimator):
     validation_cost_ : float
         Held-out cost of eq. (5) of the fold models at their chosen ranks, summed over
         folds and divided by Σ‖u‖² (0 is perfect).
+    task_weight_ : float
+        The task weight of the fit kept (``task_weight`` itself unless ``"auto"``).
     n_iter_ : int
         Levenberg–Marquardt iterations run in the whole fit.
     stop_reason_ : str
@@ -390,6 +467,7 @@ class NullSpaceComponent(ActionEstimator):
         screen_iter: int = 10,
         max_iter: int = 10,
         min_energy: float = 0.01,
+        task_weight: float = 0.0,
         random_state=None,
     ):
         self.n_basis = n_basis
@@ -403,6 +481,7 @@ class NullSpaceComponent(ActionEstimator):
         self.screen_iter = screen_iter
         self.max_iter = max_iter
         self.min_energy = min_energy
+        self.task_weight = task_weight
         self.random_state = random_state
 
     def _check_params(self) -> None:
@@ -415,6 +494,8 @@ class NullSpaceComponent(ActionEstimator):
         check_positive_int(self.max_iter, "max_iter")
         check_nonnegative_int(self.n_restarts, "n_restarts")
         check_nonnegative_float(self.min_energy, "min_energy")
+        if not (isinstance(self.task_weight, str) and self.task_weight == "auto"):
+            check_nonnegative_float(self.task_weight, "task_weight")
         n_folds = check_positive_int(self.n_folds, "n_folds")
         if n_folds < 2:
             raise ValueError(f"n_folds must be at least 2; got {n_folds}.")
@@ -505,17 +586,17 @@ class NullSpaceComponent(ActionEstimator):
             )
             basis.fit(X, rng)
             features = basis.transform(X)
-            self._fit_folds(features, U, rng)
+            self._fit_task_weights(features, U, rng)
         self.basis_ = basis
         self.n_features_in_ = X.shape[1]
         self.n_action_ = U.shape[1]
 
     # ------------------------------------------------------------------ fitting
-    def _fit_folds(self, features, U, rng) -> None:
+    def _fit_folds(self, features, U, rng, task_weight: float = 0.0) -> None:
         n_samples = len(U)
         spectral = _Spectral(features, self._n_linear(features))
         stages = spectral_stages(spectral, self.first_rcond, self.growth, self.rcond)
-        start, n_iter = self._first_stage(features, U, stages[0], rng)
+        start, n_iter = self._first_stage(features, U, stages[0], rng, task_weight)
         edges = np.linspace(0, n_samples, self.n_folds + 1).astype(int)
         fold_weights, ranks, reasons, fold_costs = [], [], [], []
         held_out_energy = []
@@ -529,7 +610,15 @@ class NullSpaceComponent(ActionEstimator):
             if len(held) > VALIDATION_SAMPLES:
                 held = np.sort(rng.choice(held, VALIDATION_SAMPLES, replace=False))
             F_held, U_held = features[held], U[held]
-            path = _Path(self, features[train], U[train], stages, start[train], (F_held, U_held))
+            path = _Path(
+                self,
+                features[train],
+                U[train],
+                stages,
+                start[train],
+                (F_held, U_held),
+                task_weight,
+            )
             costs = path.held_out_costs
             best = int(np.argmin(costs))
             # the chosen stage was given only ``max_iter`` iterations: refine it at its
@@ -557,7 +646,9 @@ class NullSpaceComponent(ActionEstimator):
         if subsampled:
             # the paths saw subsets: polish the mean model on every row, at its rank
             k = min(int(np.max(ranks)), spectral.rank())
-            polished = _fit_rank(spectral, k, U, spectral.from_weights(weights, k), _POLISH_ITER)
+            polished = _fit_rank(
+                spectral, k, U, spectral.from_weights(weights, k), _POLISH_ITER, task_weight
+            )
             weights = spectral.to_weights(polished.weights)
             n_iter += polished.n_iter
             reason += f", {polished.reason}"
@@ -571,10 +662,37 @@ class NullSpaceComponent(ActionEstimator):
         self.n_iter_ = n_iter
         self.stop_reason_ = reason
 
+    def _fit_task_weights(self, features, U, rng) -> None:
+        """:meth:`_fit_folds` with each candidate task weight; keep the largest ũ_ns.
+
+        Every candidate starts from the same random state (so the first is bit for bit the
+        fit with that weight alone). The one kept has the largest Σ‖ũ_ns‖² on the training
+        rows among the candidates whose ``validation_cost_`` is at most
+        ``ENERGY_COST_FACTOR`` times the lowest: the true u_ns is the largest of the
+        solutions eq. (5) cannot tell apart, and a fit that follows u itself is held back by
+        its held-out cost.
+        """
+        weights = AUTO_TASK_WEIGHTS if self.task_weight == "auto" else (float(self.task_weight),)
+        snapshot = copy.deepcopy(rng) if len(weights) > 1 else None
+        fits, energies = [], []
+        for index, weight in enumerate(weights):
+            self._fit_folds(features, U, rng if index == 0 else copy.deepcopy(snapshot), weight)
+            self.task_weight_ = weight
+            fits.append(_fitted_attributes(self))
+            energies.append(float(np.sum((features @ self.weights_.T) ** 2)))
+        costs = np.array([fit["validation_cost_"] for fit in fits])
+        eligible = np.flatnonzero(costs <= ENERGY_COST_FACTOR * np.min(costs))
+        chosen = int(eligible[np.argmax(np.array(energies)[eligible])])
+        for name, value in fits[chosen].items():
+            setattr(self, name, value)
+        self.n_iter_ = sum(fit["n_iter_"] for fit in fits)
+
     def _n_linear(self, features) -> int:
         return features.shape[1] - self.n_basis_ if self.linear_features else 0
 
-    def _first_stage(self, features, U, k, rng) -> tuple[NDArray[np.float64], int]:
+    def _first_stage(
+        self, features, U, k, rng, task_weight: float = 0.0
+    ) -> tuple[NDArray[np.float64], int]:
         """The coarse fit at rank k, from several starts; returns ũ_ns on every row.
 
         The coarse problem has few parameters and few minima, so its starts are screened
@@ -594,7 +712,7 @@ class NullSpaceComponent(ActionEstimator):
             starts.append(spectral.from_weights(smooth, k))
         screened = screen_and_refine(
             starts,
-            functools.partial(_rank_problem, Z, U_rows),
+            functools.partial(_rank_problem, Z, U_rows, task_weight),
             len(U_rows),
             None,
             screen_iter=self.screen_iter,
@@ -725,6 +843,7 @@ class NullSpaceComponent(ActionEstimator):
                 "validation_cost_": self.validation_cost_,
                 "n_iter_": self.n_iter_,
                 "stop_reason_": self.stop_reason_,
+                "task_weight_": self.task_weight_,
                 "n_features_in_": self.n_features_in_,
                 "n_action_": self.n_action_,
             },
@@ -735,6 +854,8 @@ class NullSpaceComponent(ActionEstimator):
         from ._basis_state import basis_from_state
 
         self.weights_ = arrays[prefix + "weights"]
+        if not hasattr(self, "task_weight_"):  # a file from before the task weight
+            self.task_weight_ = 0.0
         self.ranks_ = arrays[prefix + "ranks"]
         self.fold_costs_ = arrays[prefix + "fold_costs"]
         self.folds_kept_ = arrays[prefix + "folds_kept"].astype(bool)  # saved as float

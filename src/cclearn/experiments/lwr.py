@@ -23,6 +23,7 @@ import numpy as np
 
 from .. import metrics
 from .._constraints import ConstraintModel
+from .._null_space import NullSpaceComponent
 from .._projection import ProjectionLearner
 from ..kinematics import iiwa14, panda
 from ..systems.seven_dof import SEVEN_DOF_CONSTRAINTS, make_seven_dof
@@ -59,6 +60,11 @@ METHODS = {
 #: energy Σ‖ũ_ns‖² + Σ‖ũ_ts‖²; the library's 1e-2 is the null-space energy itself of
 #: these data (see the guide ``docs/guides/arms.md``).
 LAMBDA_TOL = 3e-3
+#: Step 1's ``task_weight``: with two to six free directions, eq. (5) alone cannot tell
+#: u_ns from its projections onto part of the null space, and ``"auto"`` keeps the larger
+#: of the fits with τ = 0 and τ = 1e-5 (:mod:`cclearn._null_space`; measured with
+#: ``benchmarks/lwr_step1.py --task-weights 0 1e-5 auto``).
+TASK_WEIGHT = "auto"
 #: The goal of the issue: S right in this share of trials, learn-Λ NPPE below this value.
 GOAL = {"s_right": 0.98, "nppe": 1e-3}
 
@@ -72,6 +78,7 @@ def lwr_trial(
     n_steps: int = 50,
     n_basis: int = 100,
     constraint_basis: int | None = None,
+    task_weight: float | str = TASK_WEIGHT,
 ) -> dict[str, Any]:
     """One trial for one constraint.
 
@@ -89,12 +96,15 @@ def lwr_trial(
     constraint_basis : int or None, default=None
         Basis functions of learn α's constraint; None uses step 1's (the paper's
         protocol). A small one makes learn α fast (for the tests).
+    task_weight : float or "auto", default=TASK_WEIGHT
+        Step 1's ``task_weight`` (:class:`~cclearn.NullSpaceComponent`).
 
     Returns
     -------
     dict
-        ``nnce``, ``seconds`` (``{"alpha", "lambda"}``) and for each method of
-        :data:`METHODS` ``{"nppe", "npoe", "n_constraints"}``.
+        ``nnce``, ``seconds`` (``{"alpha", "lambda"}``), ``task_weight`` (step 1's
+        choice) and for each method of :data:`METHODS` ``{"nppe", "npoe",
+        "n_constraints"}``.
     """
     chain = ARMS[arm]()
     train_seed, test_seed, model_seed = split_seed(seed, 3)
@@ -105,7 +115,7 @@ def lwr_trial(
     started = time.perf_counter()
     alpha = ProjectionLearner(
         kind="state_dependent",
-        n_basis=n_basis,
+        null_space=NullSpaceComponent(n_basis, task_weight=task_weight),
         constraint_basis=constraint_basis,
         random_state=model_seed,
         refine=False,
@@ -135,6 +145,7 @@ def lwr_trial(
             "nppe": metrics.nppe(test.N, np.zeros_like(test.N), test.Pi, test.U),
         },
         "seconds": {"alpha": middle - started, "lambda": ended - middle},
+        "task_weight": float(alpha.null_space_.task_weight_),
     }
     for method, model in models.items():
         result[method] = {
@@ -156,6 +167,7 @@ def run(
     n_steps: int = 50,
     n_basis: int = 100,
     constraint_basis: int | None = None,
+    task_weight: float | str = TASK_WEIGHT,
     progress: bool = True,
 ) -> dict[str, Any]:
     """Run the 7-DOF Table 2; write ``lwr.json``, ``lwr.md`` and ``lwr.png``.
@@ -188,6 +200,7 @@ def run(
             n_steps=n_steps,
             n_basis=n_basis,
             constraint_basis=constraint_basis,
+            task_weight=task_weight,
         )
         rows = SEVEN_DOF_CONSTRAINTS[constraint]
         summary[constraint] = _summarise_constraint(results, len(rows))
@@ -202,6 +215,7 @@ def run(
             "n_steps": n_steps,
             "n_basis": n_basis,
             "constraint_basis": constraint_basis,
+            "task_weight": task_weight,
             "goal": GOAL,
         }
     )
@@ -223,6 +237,7 @@ def _summarise_constraint(results: list[dict[str, Any]], true_s: int) -> dict[st
         "n_constraints": {
             method: [r[method]["n_constraints"] for r in results] for method in METHODS
         },
+        "task_weights": [r["task_weight"] for r in results],
         "per_trial": {
             "nnce": [r["nnce"] for r in results],
             "ns_error": [r["ns_error"] for r in results],
@@ -318,8 +333,19 @@ def format_markdown(summary: dict[str, Any], constraints: Sequence[str]) -> str:
         "simulator's u_ns and u_ts, a diagnostic of step 2 alone. fit s: median seconds of "
         "the fit (learn α: both steps; learn Λ: its step 2). Goal: S right in at least "
         f"{GOAL['s_right']:.0%} of trials and learn-Λ NPPE below {GOAL['nppe']:g}. "
-        f"Run time {summary['seconds']:.1f} s.\n"
+        f"Step 1 with task_weight={summary.get('task_weight', 0.0)!r}: "
+        + _task_weights_kept(summary, constraints)
+        + f". Run time {summary['seconds']:.1f} s.\n"
     )
+
+
+def _task_weights_kept(summary: dict[str, Any], constraints: Sequence[str]) -> str:
+    """How often each constraint's step 1 kept a positive task weight, in words."""
+    parts = []
+    for constraint in constraints:
+        kept = summary[constraint].get("task_weights", [])
+        parts.append(f"{constraint} {sum(w > 0 for w in kept)}/{len(kept)}")
+    return "τ > 0 kept in " + ", ".join(parts)
 
 
 def _plot(summary: dict[str, Any], constraints: Sequence[str], out_dir) -> None:
