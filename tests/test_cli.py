@@ -93,6 +93,29 @@ def test_fit_reports_constraints_and_saves_a_loadable_model(toy):
     assert model.n_features_in_ == 2 and model.n_constraints_ == 1
 
 
+def test_fit_with_a_task_weight(toy, tmp_path):
+    model_path = tmp_path / "weighted.npz"
+    result = run(
+        "fit", toy["csv"], "--states", "x0,x1", "--actions", "u0,u1", "--out", model_path,
+        "--n-basis", 8, "--task-weight", "auto",
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    model = cclearn.load(model_path)
+    assert model.null_space.task_weight == "auto"
+    assert model.null_space_.task_weight_ in (0.0, 1e-5)
+    assert model.null_space_.n_basis_ == 8 and model.n_constraints_ == 1
+
+
+@pytest.mark.parametrize("value", ["-1", "large", "nan"])
+def test_fit_refuses_a_bad_task_weight(toy, tmp_path, value):
+    result = run(
+        "fit", toy["csv"], "--states", "x0,x1", "--actions", "u0,u1", "--out",
+        tmp_path / "m.npz", "--task-weight", value,
+    )  # fmt: skip
+    assert_one_line_error(result, "--task-weight", "expected a number >= 0 or 'auto'")
+    assert not (tmp_path / "m.npz").exists()
+
+
 def test_fit_with_the_closed_form_estimator(toy, tmp_path):
     model_path = tmp_path / "closed.npz"
     result = run(

@@ -21,6 +21,7 @@ from .. import (
     ClosedFormConstraint,
     ConstraintModel,
     IdentifiabilityWarning,
+    NullSpaceComponent,
     ProjectionLearner,
 )
 from .._base import named
@@ -79,6 +80,19 @@ class FitCommand(OneLineUsage):
         return super().make_context(info_name, args, parent=parent, **extra)
 
 
+def _task_weight(value: str) -> float | str:
+    """``--task-weight``: "auto" or a number >= 0."""
+    if value == "auto":
+        return value
+    try:
+        weight = float(value)
+    except ValueError:
+        weight = float("nan")
+    if not weight >= 0:  # also refuses nan
+        raise click.BadParameter(f"expected a number >= 0 or 'auto'; got {value!r}.")
+    return weight
+
+
 @click.command(cls=FitCommand)
 @click.argument("data", type=click.Path(path_type=Path))
 @click.option(
@@ -112,6 +126,16 @@ class FitCommand(OneLineUsage):
     help="Rank tolerance of step 2. With --no-task-part: above the share of the action "
     "energy that noise puts along one direction.",
 )
+@click.option(
+    "--task-weight",
+    default="0",
+    show_default=True,
+    callback=lambda ctx, param, value: _task_weight(value),
+    metavar="[τ|auto]",
+    help="Step 1's weight on the task-space energy (NullSpaceComponent's task_weight), for "
+    "null spaces of two or more dimensions: a number >= 0, or 'auto' to try 0 and 1e-5 "
+    "and keep the larger null-space component.",
+)
 @quiet_option
 def fit(
     data: Path,
@@ -126,6 +150,7 @@ def fit(
     seed: int,
     no_task_part: bool,
     tol: float,
+    task_weight: float | str,
     quiet: bool,
 ) -> None:
     """Fit a model to states and actions in DATA and save it.
@@ -147,10 +172,19 @@ def fit(
     progress.step(f"read {X.shape[0]} rows from {data}")
     if no_task_part:
         model = _constraint_model(kind, n_basis, n_constraints, method, tol, seed)
-    else:
+    elif task_weight == 0:
         model = ProjectionLearner(
             kind=kind,
             n_basis=n_basis,
+            n_constraints=n_constraints,
+            method=method,
+            tol=tol,
+            random_state=seed,
+        )
+    else:
+        model = ProjectionLearner(
+            kind=kind,
+            null_space=NullSpaceComponent(n_basis, task_weight=task_weight),
             n_constraints=n_constraints,
             method=method,
             tol=tol,
