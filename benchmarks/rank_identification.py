@@ -3,9 +3,10 @@
 A point moving on planes or a sphere (``make_point_on_surface``: a task target drawn per
 trajectory, a smooth null-space policy, 40 steps per trajectory), fitted by
 ``ProjectionLearner`` with both step-2 methods at two data sizes. Prints one row per case:
-the share of seeds with S right and the S found per seed.
+the share of seeds with S right and the S found per seed. ``--task-weight`` sets step 1's
+``task_weight`` (a number or "auto"; see :mod:`cclearn._null_space`).
 
-    python benchmarks/rank_identification.py [--seeds 5]
+    python benchmarks/rank_identification.py [--seeds 5] [--task-weight auto]
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ import argparse
 import time
 import warnings
 
-from cclearn import ProjectionLearner
+from cclearn import NullSpaceComponent, ProjectionLearner
 from cclearn.systems import make_point_on_surface
 
 CASES = [
@@ -32,10 +33,15 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=5)
     parser.add_argument("--trajectories", type=int, nargs="+", default=[30, 150])
+    parser.add_argument(
+        "--task-weight", default=0.0, type=lambda text: text if text == "auto" else float(text)
+    )
+    parser.add_argument("--cases", type=int, nargs="+", help="indices into CASES (default all)")
     args = parser.parse_args()
     warnings.simplefilter("ignore")
     print(f"{'surface':8s} {'Q':>2s} {'S':>2s}  {'method':11s} {'traj':>4s}  right  S found    s")
-    for surface, n_action, n_constraints in CASES:
+    cases = CASES if args.cases is None else [CASES[i] for i in args.cases]
+    for surface, n_action, n_constraints in cases:
         kind = "state_dependent" if surface == "sphere" else "state_independent"
         for method in ("iterative", "closed_form"):
             for n_trajectories in args.trajectories:
@@ -49,9 +55,18 @@ def main() -> None:
                         n_constraints=n_constraints,
                         random_state=seed,
                     )
-                    model = ProjectionLearner(
-                        kind, N_BASIS[n_action], method=method, random_state=seed
-                    ).fit(data.X, data.U)
+                    step1 = (
+                        {"n_basis": N_BASIS[n_action]}
+                        if args.task_weight == 0
+                        else {
+                            "null_space": NullSpaceComponent(
+                                N_BASIS[n_action], task_weight=args.task_weight
+                            )
+                        }
+                    )
+                    model = ProjectionLearner(kind, **step1, method=method, random_state=seed).fit(
+                        data.X, data.U
+                    )
                     found.append(int(model.n_constraints_))
                 right = sum(s == n_constraints for s in found)
                 print(
