@@ -58,10 +58,11 @@ norm, which on the zero-cost set (ũᵀ(u − ũ) = 0) is the least task-space e
 every fit of the continuation (not in the held-out costs that choose the rank, nor in
 the final iterations at the chosen rank): a small τ picks the largest solution, and the
 last iterations without it remove most of its O(τ) pull towards u (which lies in the
-constraint's rows and so tilts step 2). It is off by default (the
-paper's problems have one free direction); on the 7-joint arm under one constraint (six
-free directions) τ = 1e-5 took step 1's error from 0.75 to 0.02 of the null-space energy
-in two of three seeds and gave S = 1 in all three (``benchmarks/lwr_step1.py``).
+constraint's rows and so tilts step 2). It is off by default: the paper's problems have
+one free direction, where it only biases ũ_ns (``benchmarks/arm_task_weight.py``). On the
+7-joint arm under one constraint (six free directions) ``"auto"`` took step 1's error from
+0.78 to 0.013 of the null-space energy and learn Λ's S from wrong in 6 of 6 trials to right
+in 6 of 6 (``cclearn reproduce lwr``; per seed: ``benchmarks/lwr_step1.py``).
 """
 
 from __future__ import annotations
