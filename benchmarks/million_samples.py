@@ -8,9 +8,11 @@ component; step 2, Λ with the arm's Jacobian) on 2 BLAS threads and scores it o
 fresh test samples. Printed: seconds for the data and for the fit, the fit process's peak
 memory (MB) and its growth over the process after imports and loading, S found and the
 test NNCE and NPPE; with ``--figure``, time and memory against N on log-log axes, with a
-line of slope 1 for reference.
+line of slope 1 for reference. ``--task-weight`` sets step 1's ``task_weight`` (a number or
+"auto"; 0, the library default, if not given).
 
     python benchmarks/million_samples.py [--sizes 1000 10000 100000 1000000] [--figure PATH]
+        [--task-weight auto]
 """
 
 from __future__ import annotations
@@ -46,20 +48,26 @@ def make_data(n_samples: int, seed: int, folder: str) -> float:
     return seconds
 
 
-def fit(folder: str, seed: int) -> dict:
+def fit(folder: str, seed: int, task_weight: str = "0") -> dict:
     """Load the data of ``folder``, fit, score: time and memory of this process."""
     import numpy as np
     from threadpoolctl import threadpool_limits
 
-    from cclearn import ProjectionLearner, metrics
+    from cclearn import NullSpaceComponent, ProjectionLearner, metrics
     from cclearn.kinematics import iiwa14
 
     arm = iiwa14()
     X, U = np.load(f"{folder}/X.npy"), np.load(f"{folder}/U.npy")
     test = np.load(f"{folder}/test.npz")
     baseline = _peak_mb()
+    weight = task_weight if task_weight == "auto" else float(task_weight)
+    step1 = (
+        {"n_basis": 100}
+        if weight == 0
+        else {"null_space": NullSpaceComponent(100, task_weight=weight)}
+    )
     model = ProjectionLearner(
-        "selection", n_basis=100, jacobian=arm.jacobian_function(), random_state=seed
+        "selection", **step1, jacobian=arm.jacobian_function(), random_state=seed
     )
     started = time.perf_counter()
     with threadpool_limits(2):
@@ -107,12 +115,13 @@ def main() -> None:
     parser.add_argument("--figure", help="Write the time and memory plot here (PNG).")
     parser.add_argument("--data", nargs=2, help=argparse.SUPPRESS)  # N FOLDER
     parser.add_argument("--fit", help=argparse.SUPPRESS)  # FOLDER
+    parser.add_argument("--task-weight", default="0")
     args = parser.parse_args()
     if args.data is not None:
         print(json.dumps({"data_s": make_data(int(args.data[0]), args.seed, args.data[1])}))
         return
     if args.fit is not None:
-        print(json.dumps(fit(args.fit, args.seed)))
+        print(json.dumps(fit(args.fit, args.seed, args.task_weight)))
         return
     rows = []
     print(
@@ -122,7 +131,15 @@ def main() -> None:
 
     def child(*options: str) -> dict:
         output = subprocess.run(
-            [sys.executable, __file__, "--seed", str(args.seed), *options],
+            [
+                sys.executable,
+                __file__,
+                "--seed",
+                str(args.seed),
+                "--task-weight",
+                args.task_weight,
+                *options,
+            ],
             capture_output=True,
             text=True,
             check=True,
