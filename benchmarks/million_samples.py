@@ -53,21 +53,19 @@ def fit(folder: str, seed: int, task_weight: str = "0") -> dict:
     import numpy as np
     from threadpoolctl import threadpool_limits
 
-    from cclearn import NullSpaceComponent, ProjectionLearner, metrics
+    from cclearn import ProjectionLearner, metrics
     from cclearn.kinematics import iiwa14
 
     arm = iiwa14()
     X, U = np.load(f"{folder}/X.npy"), np.load(f"{folder}/U.npy")
     test = np.load(f"{folder}/test.npz")
     baseline = _peak_mb()
-    weight = task_weight if task_weight == "auto" else float(task_weight)
-    step1 = (
-        {"n_basis": 100}
-        if weight == 0
-        else {"null_space": NullSpaceComponent(100, task_weight=weight)}
-    )
     model = ProjectionLearner(
-        "selection", **step1, jacobian=arm.jacobian_function(), random_state=seed
+        "selection",
+        n_basis=100,
+        jacobian=arm.jacobian_function(),
+        task_weight=task_weight if task_weight == "auto" else float(task_weight),
+        random_state=seed,
     )
     started = time.perf_counter()
     with threadpool_limits(2):

@@ -1,7 +1,7 @@
 """Step 1's ``task_weight`` on the noisy limit-cycle toy (the protocol of Fig. 6, right).
 
-For each noise level and task weight, fits ``ProjectionLearner("state_independent",
-null_space=NullSpaceComponent(16, task_weight=τ))`` (refined) on the toy's trials
+For each noise level and task weight, fits ``ProjectionLearner("state_independent", 16,
+task_weight=τ)`` (refined) on the toy's trials
 (``cclearn reproduce sweep-noise``'s seeds, 150 training and 150 noise-free test points)
 and prints how often S = 1 and the mean and median NPPE and mean NNCE.
 
@@ -15,7 +15,7 @@ import argparse
 
 import numpy as np
 
-from cclearn import NullSpaceComponent, ProjectionLearner, metrics
+from cclearn import ProjectionLearner, metrics
 from cclearn.experiments._common import projection_errors, split_seed, trial_seeds
 from cclearn.systems import make_toy
 
@@ -42,9 +42,7 @@ def main() -> None:
                     150, "limit_cycle", theta=train.info["theta"], random_state=test_seed
                 )
                 model = ProjectionLearner(
-                    "state_independent",
-                    null_space=NullSpaceComponent(16, task_weight=weight),
-                    random_state=model_seed,
+                    "state_independent", 16, task_weight=weight, random_state=model_seed
                 ).fit(train.X, train.U)
                 right += model.n_constraints_ == 1
                 nppe.append(projection_errors(model.predict_projection(test.X), test)["nppe"])

@@ -15,7 +15,7 @@ import argparse
 import time
 import warnings
 
-from cclearn import NullSpaceComponent, ProjectionLearner
+from cclearn import ProjectionLearner
 from cclearn.systems import make_point_on_surface
 
 CASES = [
@@ -55,18 +55,13 @@ def main() -> None:
                         n_constraints=n_constraints,
                         random_state=seed,
                     )
-                    step1 = (
-                        {"n_basis": N_BASIS[n_action]}
-                        if args.task_weight == 0
-                        else {
-                            "null_space": NullSpaceComponent(
-                                N_BASIS[n_action], task_weight=args.task_weight
-                            )
-                        }
-                    )
-                    model = ProjectionLearner(kind, **step1, method=method, random_state=seed).fit(
-                        data.X, data.U
-                    )
+                    model = ProjectionLearner(
+                        kind,
+                        N_BASIS[n_action],
+                        method=method,
+                        task_weight=args.task_weight,
+                        random_state=seed,
+                    ).fit(data.X, data.U)
                     found.append(int(model.n_constraints_))
                 right = sum(s == n_constraints for s in found)
                 print(

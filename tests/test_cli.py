@@ -101,7 +101,7 @@ def test_fit_with_a_task_weight(toy, tmp_path):
     )  # fmt: skip
     assert result.returncode == 0, result.stderr
     model = cclearn.load(model_path)
-    assert model.null_space.task_weight == "auto"
+    assert model.task_weight == "auto"
     assert model.null_space_.task_weight_ in (0.0, 1e-5)
     assert model.null_space_.n_basis_ == 8 and model.n_constraints_ == 1
 

@@ -119,3 +119,15 @@ def test_bad_task_weight_string_is_rejected():
     data = make_toy(40, "linear", random_state=0)
     with pytest.raises(ValueError, match="task_weight"):
         NullSpaceComponent(6, task_weight="large").fit(data.X, data.U)
+
+
+def test_projection_learner_passes_the_task_weight_to_step_1():
+    from cclearn import ProjectionLearner
+
+    data = make_toy(60, "limit_cycle", random_state=0)
+    model = ProjectionLearner("state_independent", 8, task_weight=1e-5, random_state=0)
+    model.fit(data.X, data.U)
+    assert model.null_space_.task_weight == 1e-5 and model.null_space_.task_weight_ == 1e-5
+    given = ProjectionLearner(null_space=NullSpaceComponent(8), task_weight="auto")
+    with pytest.raises(ValueError, match="null_space__task_weight"):
+        given.fit(data.X, data.U)

@@ -47,6 +47,7 @@ NULL_SPACE_ARGUMENTS = {
     "linear_features": "linear_features",
     "width_scale": "width_scale",
     "n_restarts": "n_restarts",
+    "task_weight": "task_weight",
 }
 #: Documented arguments that build step 2, each with its name in the step-2 estimator
 #: (``method`` chooses that estimator's class).
@@ -84,6 +85,9 @@ class ProjectionLearner(ActionEstimator):
         sequence is searched in step 1 and its choice used in step 2 too.
     n_restarts : int, default=5
         Random restarts of step 1 (see :class:`NullSpaceComponent`).
+    task_weight : float or "auto", default=0.0
+        Step 1's weight on the task-space energy (see :class:`NullSpaceComponent`): for
+        constraints that leave two or more directions free; 0 is the paper's objective.
     random_state : int, RandomState instance or None, default=None
         Seeds both steps.
     method : {"iterative", "closed_form"}, default="iterative"
@@ -99,7 +103,7 @@ class ProjectionLearner(ActionEstimator):
     null_space : NullSpaceComponent or None, default=None
         Step 1 as an unfitted estimator, whose every parameter is then reachable as
         ``null_space__<name>``; None builds it from ``n_basis``, ``linear_features``,
-        ``width_scale`` and ``n_restarts``.
+        ``width_scale``, ``n_restarts`` and ``task_weight``.
     constraint : ConstraintModel, ClosedFormConstraint or None, default=None
         Step 2 as an unfitted estimator (``constraint__<name>``); None builds it from
         ``method``, ``kind``, ``constraint_basis``, ``objective``, ``rank_objective``,
@@ -167,6 +171,7 @@ class ProjectionLearner(ActionEstimator):
         linear_features: bool = False,
         width_scale: float = 1.0,
         n_restarts: int = 5,
+        task_weight: float | str = 0.0,
         random_state=None,
         method: str = "iterative",
         refine: str | bool = "auto",
@@ -184,6 +189,7 @@ class ProjectionLearner(ActionEstimator):
         self.linear_features = linear_features
         self.width_scale = width_scale
         self.n_restarts = n_restarts
+        self.task_weight = task_weight
         self.random_state = random_state
         self.method = method
         self.refine = refine
@@ -221,6 +227,7 @@ class ProjectionLearner(ActionEstimator):
                 linear_features=self.linear_features,
                 width_scale=self.width_scale,
                 n_restarts=self.n_restarts,
+                task_weight=self.task_weight,
                 random_state=int(seeds[0]),
             )
         else:

@@ -21,7 +21,6 @@ from .. import (
     ClosedFormConstraint,
     ConstraintModel,
     IdentifiabilityWarning,
-    NullSpaceComponent,
     ProjectionLearner,
 )
 from .._base import named
@@ -132,7 +131,7 @@ def _task_weight(value: str) -> float | str:
     show_default=True,
     callback=lambda ctx, param, value: _task_weight(value),
     metavar="[τ|auto]",
-    help="Step 1's weight on the task-space energy (NullSpaceComponent's task_weight), for "
+    help="Step 1's weight on the task-space energy (ProjectionLearner's task_weight), for "
     "null spaces of two or more dimensions: a number >= 0, or 'auto' to try 0 and 1e-5 "
     "and keep the larger null-space component.",
 )
@@ -172,22 +171,14 @@ def fit(
     progress.step(f"read {X.shape[0]} rows from {data}")
     if no_task_part:
         model = _constraint_model(kind, n_basis, n_constraints, method, tol, seed)
-    elif task_weight == 0:
+    else:
         model = ProjectionLearner(
             kind=kind,
             n_basis=n_basis,
             n_constraints=n_constraints,
             method=method,
             tol=tol,
-            random_state=seed,
-        )
-    else:
-        model = ProjectionLearner(
-            kind=kind,
-            null_space=NullSpaceComponent(n_basis, task_weight=task_weight),
-            n_constraints=n_constraints,
-            method=method,
-            tol=tol,
+            task_weight=task_weight,
             random_state=seed,
         )
     tic = time.perf_counter()

@@ -19,7 +19,6 @@ import numpy as np
 
 from .. import metrics
 from .._constraints import ConstraintModel
-from .._null_space import NullSpaceComponent
 from .._projection import ProjectionLearner
 from .._refine import refine_with_null_space
 from ..systems import SELECTION_MATRICES, ThreeLinkArm, make_arm
@@ -172,7 +171,7 @@ def arm_trial(
     dt : float, default=DEFAULT_DT
         Time step of the simulated trajectories.
     task_weight : float or "auto", default=0.0
-        Step 1's ``task_weight`` (:class:`~cclearn.NullSpaceComponent`); 0 is the
+        Step 1's ``task_weight`` (:class:`~cclearn.ProjectionLearner`); 0 is the
         paper's objective (``benchmarks/arm_task_weight.py`` compares the others).
 
     Returns
@@ -185,13 +184,12 @@ def arm_trial(
     train = make_arm(constraint, n_trajectories, dt=dt, random_state=train_seed)
     test = make_arm(constraint, n_trajectories, dt=dt, random_state=test_seed)
     started = time.perf_counter()
-    step1 = (
-        {"n_basis": n_basis}
-        if task_weight == 0
-        else {"null_space": NullSpaceComponent(n_basis, task_weight=task_weight)}
-    )
     alpha = ProjectionLearner(
-        kind="state_dependent", **step1, random_state=model_seed, refine=False
+        kind="state_dependent",
+        n_basis=n_basis,
+        task_weight=task_weight,
+        random_state=model_seed,
+        refine=False,
     ).fit(train.X, train.U)
     selection = _fit_lambda(alpha, train.X, train.U)
     middle = time.perf_counter()

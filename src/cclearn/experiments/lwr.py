@@ -23,7 +23,6 @@ import numpy as np
 
 from .. import metrics
 from .._constraints import ConstraintModel
-from .._null_space import NullSpaceComponent
 from .._projection import ProjectionLearner
 from ..kinematics import iiwa14, panda
 from ..systems.seven_dof import SEVEN_DOF_CONSTRAINTS, make_seven_dof
@@ -97,7 +96,7 @@ def lwr_trial(
         Basis functions of learn α's constraint; None uses step 1's (the paper's
         protocol). A small one makes learn α fast (for the tests).
     task_weight : float or "auto", default=TASK_WEIGHT
-        Step 1's ``task_weight`` (:class:`~cclearn.NullSpaceComponent`).
+        Step 1's ``task_weight`` (:class:`~cclearn.ProjectionLearner`).
 
     Returns
     -------
@@ -115,7 +114,8 @@ def lwr_trial(
     started = time.perf_counter()
     alpha = ProjectionLearner(
         kind="state_dependent",
-        null_space=NullSpaceComponent(n_basis, task_weight=task_weight),
+        n_basis=n_basis,
+        task_weight=task_weight,
         constraint_basis=constraint_basis,
         random_state=model_seed,
         refine=False,
