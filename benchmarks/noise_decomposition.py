@@ -20,7 +20,8 @@ through:
 and step 1 alone: NNCE, the share of ũ_ns energy along the true constraint α (training
 rows, ``tilt``), the median angle of ũ_ns(x_n) to the null direction, and the rank its
 folds chose. The rank rule's quantities (cf. ``noise_rank_rule.py``): eq. (7) at the
-fitted vector against the varying task motion that vector explains.
+fitted vector against the varying task motion that vector explains, and whether the
+paper's rule (eq. (9) on raw ũ_ts, no smooth part removed) would keep that vector.
 
 Prints per noise level: median, mean and failure share (NPPE > 1e-2, or S ≠ 1) of each.
 
@@ -36,6 +37,7 @@ import warnings
 import numpy as np
 
 from cclearn import ConstraintModel, ProjectionLearner, metrics
+from cclearn._objectives import objective_terms
 from cclearn._refine import refine_with_null_space
 from cclearn.experiments._common import projection_errors, split_seed, trial_seeds
 from cclearn.systems import make_toy
@@ -83,13 +85,24 @@ def trial(seed: int, level: float) -> dict[str, float]:
     row["step 1: NNCE"] = metrics.nnce(test.U_ns, step1.predict(test.X), test.U)
     row["step 1: tilt (share along α)"] = float(np.sum((U_ns @ alpha) ** 2) / np.sum(U_ns**2))
     cosines = np.abs(U_ns @ null) / np.maximum(np.linalg.norm(U_ns, axis=1), 1e-300)
-    row["step 1: median angle (deg)"] = float(np.median(np.degrees(np.arccos(np.minimum(cosines, 1)))))
+    row["step 1: median angle (deg)"] = float(
+        np.median(np.degrees(np.arccos(np.minimum(cosines, 1))))
+    )
     row["step 1: chosen rank"] = float(np.max(step1.ranks_))
     row["learnt: NPPE"] = _nppe(model, test)
     row["learnt: S = 1"] = float(model.n_constraints_ == 1)
     trace = model.constraint_.rank_trace_
     row["rule: eq. (7) at vector 1"] = float(trace["ns"][1])
     row["rule: task variation explained"] = float(trace["ts"][0] - trace["ts"][1])
+    # the paper's rule, eq. (9) on raw ũ_ts, for the same first vector
+    vector = model.constraint_.predict_constraint(train.X) if model.n_constraints_ else None
+    if vector is None:
+        vector = _step2(train.X, U_ns, train.U - U_ns, model_seed, n_constraints=1)
+        vector = vector.predict_constraint(train.X)
+    raw = objective_terms(vector[:, :1], U_ns, train.U - U_ns)["combined"]
+    row["paper's rule (raw ũ_ts): S = 1"] = float(
+        raw < objective_terms(vector[:, :0], U_ns, train.U - U_ns)["combined"]
+    )
     model.refine_fit(train.X, train.U)
     row["learnt, refined: NPPE"] = _nppe(model, test)
 
