@@ -5,7 +5,13 @@ import pytest
 from numpy.testing import assert_allclose
 
 from cclearn import NullSpaceComponent
-from cclearn._null_space import _step1_problem, _TaskEnergy, null_space_residuals
+from cclearn._null_space import (
+    AUTO_TASK_WEIGHTS,
+    _step1_problem,
+    _TaskEnergy,
+    choose_task_weight,
+    null_space_residuals,
+)
 from cclearn._optimize import gauss_newton_system
 from cclearn.systems import make_toy
 
@@ -96,23 +102,39 @@ def test_weight_recovers_the_null_space_motion_of_a_seven_joint_arm_under_one_co
     assert error < 0.2
 
 
-def test_auto_keeps_the_larger_null_space_component_and_records_the_weight():
+def test_auto_keeps_the_fit_the_choice_rule_names_and_records_the_weight():
     from cclearn.systems.seven_dof import make_seven_dof
 
     train = make_seven_dof("normal", 30, random_state=2)
+    grid = AUTO_TASK_WEIGHTS
     fits = {
         w: NullSpaceComponent(50, task_weight=w, random_state=2).fit(train.X, train.U)
-        for w in (0.0, 1e-5, "auto")
+        for w in (*grid, "auto")
     }
     auto = fits["auto"]
-    energy = {w: np.sum(fits[w].predict(train.X) ** 2) for w in (0.0, 1e-5)}
-    costs = [fits[w].validation_cost_ for w in (0.0, 1e-5)]
-    assert max(costs) <= 10 * min(costs)  # both eligible, so the larger ũ_ns is kept
-    expected = max(energy, key=energy.get)
+    energies = [np.sum(fits[w].predict(train.X) ** 2) for w in grid]
+    costs = [fits[w].validation_cost_ for w in grid]
+    expected = grid[choose_task_weight(costs, energies)]
     assert auto.task_weight_ == expected
     assert np.array_equal(auto.weights_, fits[expected].weights_)
     assert fits[0.0].task_weight_ == 0.0
-    assert auto.n_iter_ == fits[0.0].n_iter_ + fits[1e-5].n_iter_
+    assert auto.n_iter_ == sum(fits[w].n_iter_ for w in grid)
+
+
+@pytest.mark.parametrize(
+    ("costs", "energies", "expected"),
+    [
+        ([1.0, 1.0, 1.0], [0.10, 0.92, 1.00], 1),  # 1e-5 within 10 % of the largest: kept
+        ([1.0, 1.0, 1.0], [0.10, 0.50, 1.00], 2),  # both smaller weights shrank
+        ([1.0, 1.0, 1.0], [0.91, 0.97, 1.00], 0),  # no shrinkage: the paper's objective
+        ([1.0, 1.0, 20.0], [0.80, 0.95, 2.00], 1),  # the last follows u: its cost excludes it
+        ([30.0, 1.0, 2.0], [1.00, 0.50, 0.60], 2),  # the first is excluded by its cost
+    ],
+)
+def test_choose_task_weight_takes_the_smallest_weight_that_has_not_shrunk(
+    costs, energies, expected
+):
+    assert choose_task_weight(costs, energies) == expected
 
 
 def test_bad_task_weight_string_is_rejected():
@@ -131,3 +153,25 @@ def test_projection_learner_passes_the_task_weight_to_step_1():
     given = ProjectionLearner(null_space=NullSpaceComponent(8), task_weight="auto")
     with pytest.raises(ValueError, match="null_space__task_weight"):
         given.fit(data.X, data.U)
+
+
+def test_subsampled_paths_polish_only_the_chosen_fit(monkeypatch):
+    """Above PATH_SAMPLES rows per fold the paths see subsamples and the mean model is
+    polished on every row; "auto" chooses on the unpolished models and polishes only the
+    one it keeps, which is then bit for bit the fit with that weight alone."""
+    import cclearn._null_space as null_space
+    from cclearn.systems.seven_dof import make_seven_dof
+
+    monkeypatch.setattr(null_space, "PATH_SAMPLES", 400)
+    monkeypatch.setattr(null_space, "VALIDATION_SAMPLES", 200)
+    train = make_seven_dof("normal", 12, random_state=3)  # 600 rows, 480 per fold's paths
+    auto = NullSpaceComponent(20, task_weight="auto", random_state=3).fit(train.X, train.U)
+    alone = NullSpaceComponent(20, task_weight=auto.task_weight_, random_state=3)
+    alone.fit(train.X, train.U)
+    assert ", " in alone.stop_reason_  # the polish's reason is appended
+    assert np.array_equal(auto.weights_, alone.weights_)
+    assert auto.stop_reason_ == alone.stop_reason_
+    features = alone.basis_.transform(train.X)
+    assert alone.cost_ == pytest.approx(
+        np.sum(null_space_residuals(alone.weights_, features, train.U).residuals ** 2)
+    )

@@ -55,14 +55,17 @@ zero-cost solution, and a fit that lands on one of them loses null-space motion 
 then explains with extra constraints. Among those solutions the true one has the largest
 norm, which on the zero-cost set (ũᵀ(u − ũ) = 0) is the least task-space energy
 Σ‖u − ũ‖² = Σ‖u‖² − Σ‖ũ‖². ``task_weight`` = τ adds τ Σ_n ‖u_n − ũ_n‖² to eq. (5) in
-every fit of the continuation (not in the held-out costs that choose the rank, nor in
-the final iterations at the chosen rank): a small τ picks the largest solution, and the
-last iterations without it remove most of its O(τ) pull towards u (which lies in the
-constraint's rows and so tilts step 2). It is off by default: the paper's problems have
-one free direction, where it only biases ũ_ns (``benchmarks/arm_task_weight.py``). On the
-7-joint arm under one constraint (six free directions) ``"auto"`` took step 1's error from
-0.78 to 0.013 of the null-space energy and learn Λ's S from wrong in 6 of 6 trials to right
-in 6 of 6 (``cclearn reproduce lwr``; per seed: ``benchmarks/lwr_step1.py``).
+every fit of the continuation (not in the held-out costs that choose the rank; the final
+iterations at the chosen rank are without it, and kept only where they lower the held-out
+cost). A small τ picks the largest solution; its price is a tilt of ũ_ns out of the null
+space towards u, which step 2 inherits as a tilted constraint. The same degeneracy
+contains the collapse ũ → 0 along a field orthogonal to u, and the more rows there are,
+the more the misfit of a fixed basis makes that collapse the cheapest fit (20,000 rows of
+the 7-joint arm: τ = 0 keeps none of the null-space energy, τ = 1e-5 a tenth, τ = 1e-3
+96 %; ``benchmarks/large_n_step1.py``). ``task_weight="auto"`` therefore fits each of
+``AUTO_TASK_WEIGHTS`` and keeps the smallest whose ũ_ns has not shrunk
+(:func:`choose_task_weight`). τ = 0 is the default: the paper's problems have one free
+direction, where the term only biases ũ_ns (``benchmarks/arm_task_weight.py``).
 """
 
 from __future__ import annotations
@@ -95,7 +98,12 @@ from ._validation import (
 )
 from .metrics import total_variance
 
-__all__ = ["NullSpaceComponent", "null_space_residuals", "spectral_stages"]
+__all__ = [
+    "NullSpaceComponent",
+    "choose_task_weight",
+    "null_space_residuals",
+    "spectral_stages",
+]
 
 # Each fold's continuation path is fitted on at most this many rows (a random subset of
 # its training blocks) and scored on at most VALIDATION_SAMPLES held-out rows; only the
@@ -110,11 +118,13 @@ _REFINE_ITER = 30
 _PATIENCE = 2
 # Iterations of the final polish on all rows, used only when paths were subsampled.
 _POLISH_ITER = 20
-#: The task weights ``task_weight="auto"`` fits, and the one it keeps is that with the
-#: largest ũ_ns energy among those whose held-out cost is within ENERGY_COST_FACTOR× the
-#: lowest (see the module notes).
-AUTO_TASK_WEIGHTS = (0.0, 1e-5)
+#: The task weights ``task_weight="auto"`` fits, in increasing order. Among the fits whose
+#: held-out cost is within ENERGY_COST_FACTOR× the lowest, it keeps the one with the
+#: smallest weight whose ũ_ns energy is within ENERGY_TOLERANCE of the largest (see
+#: :meth:`NullSpaceComponent._fit_task_weights`).
+AUTO_TASK_WEIGHTS = (0.0, 1e-5, 1e-3)
 ENERGY_COST_FACTOR = 10.0
+ENERGY_TOLERANCE = 0.1
 
 
 def _candidates(value) -> tuple:
@@ -210,6 +220,36 @@ def _step1_problem(Z, U, task_weight: float):
         )
 
     return evaluate, np.vstack([Z, extra.features])
+
+
+def choose_task_weight(costs, energies) -> int:
+    """Which of the fits of ``task_weight="auto"`` to keep, by index.
+
+    The fits are those with ``AUTO_TASK_WEIGHTS``, in increasing order of weight.
+
+    Parameters
+    ----------
+    costs : sequence of float
+        ``validation_cost_`` of each fit (held-out eq. (5), without the task term).
+    energies : sequence of float
+        Σ‖ũ_ns‖² of each fit on the training rows.
+
+    Returns
+    -------
+    int
+        Among the fits whose held-out cost is at most ``ENERGY_COST_FACTOR`` times the
+        lowest (a fit that follows u itself is held back by its cost), the first, that is
+        the one with the smallest weight, whose energy is at least 1 − ``ENERGY_TOLERANCE``
+        of the largest. The true u_ns is the largest of the solutions eq. (5) cannot tell
+        apart, so a fit well below the largest energy has shrunk (collapsed towards 0 at
+        large N: ``benchmarks/large_n_step1.py``). Among those that have not, the smallest
+        weight tilts ũ_ns least out of the null space, towards u, and the tilt, not the
+        energy, is what learn Λ's NPPE follows (``benchmarks/auto_task_weight.py``).
+    """
+    costs, energies = np.asarray(costs, dtype=float), np.asarray(energies, dtype=float)
+    eligible = np.flatnonzero(costs <= ENERGY_COST_FACTOR * np.min(costs))
+    largest = np.max(energies[eligible])
+    return int(next(i for i in eligible if energies[i] >= (1 - ENERGY_TOLERANCE) * largest))
 
 
 def spectral_stages(spectral, first_rcond: float, growth: float, rcond: float) -> list[int]:
@@ -396,8 +436,10 @@ class NullSpaceComponent(ActionEstimator):
         τ ≥ 0: add τ Σ‖u − ũ_ns‖² to eq. (5) in the fits (not in the held-out costs).
         For null spaces of two or more dimensions, where eq. (5) cannot tell u_ns from
         its projections onto parts of the null space (module notes). ``"auto"`` fits
-        each of ``AUTO_TASK_WEIGHTS`` (0 and 1e-5) and keeps the largest ũ_ns among the
-        fits whose held-out cost is within ``ENERGY_COST_FACTOR`` (10×) of the lowest.
+        each of ``AUTO_TASK_WEIGHTS`` (0, 1e-5 and 1e-3) and keeps, among the fits whose
+        held-out cost is within ``ENERGY_COST_FACTOR`` (10×) of the lowest, the one with the
+        smallest weight whose ũ_ns has at least 1 − ``ENERGY_TOLERANCE`` (90 %) of the
+        largest energy.
         0 is the paper's objective.
     random_state : int, RandomState instance or None, default=None
         Seeds k-means and the random starts.
@@ -593,9 +635,12 @@ class NullSpaceComponent(ActionEstimator):
         self.n_action_ = U.shape[1]
 
     # ------------------------------------------------------------------ fitting
-    def _fit_folds(self, features, U, rng, task_weight: float = 0.0) -> None:
+    def _fit_folds(self, features, U, rng, spectral, task_weight: float = 0.0) -> bool:
+        """Fit the fold paths with ``task_weight`` and set the mean fold model (without
+        ``cost_``); return whether the paths were fitted on subsamples, in which case the
+        model still needs :meth:`_polish`. ``spectral`` holds the coordinates of
+        ``features``."""
         n_samples = len(U)
-        spectral = _Spectral(features, self._n_linear(features))
         stages = spectral_stages(spectral, self.first_rcond, self.growth, self.rcond)
         start, n_iter = self._first_stage(features, U, stages[0], rng, task_weight)
         edges = np.linspace(0, n_samples, self.n_folds + 1).astype(int)
@@ -644,17 +689,7 @@ class NullSpaceComponent(ActionEstimator):
         kept = fold_costs_arr <= _OUTLIER_FACTOR * np.min(fold_costs_arr)
         weights = np.mean(np.array(fold_weights)[kept], axis=0)
         reason = "max_rank" if "max_rank" in reasons else "rank_selected"
-        if subsampled:
-            # the paths saw subsets: polish the mean model on every row, at its rank
-            k = min(int(np.max(ranks)), spectral.rank())
-            polished = _fit_rank(
-                spectral, k, U, spectral.from_weights(weights, k), _POLISH_ITER, task_weight
-            )
-            weights = spectral.to_weights(polished.weights)
-            n_iter += polished.n_iter
-            reason += f", {polished.reason}"
         self.weights_ = weights
-        self.cost_ = _cost(weights, features, U)
         self.ranks_ = np.array(ranks)
         self.fold_costs_ = fold_costs_arr
         self.folds_kept_ = kept
@@ -662,31 +697,44 @@ class NullSpaceComponent(ActionEstimator):
         self.validation_cost_ = float(np.sum(fold_costs_arr * energy) / max(energy.sum(), 1e-300))
         self.n_iter_ = n_iter
         self.stop_reason_ = reason
+        return subsampled
+
+    def _polish(self, features, U, spectral) -> None:
+        """The paths saw subsets: polish the mean model on every row, at its rank, with
+        its task weight."""
+        k = min(int(np.max(self.ranks_)), spectral.rank())
+        start = spectral.from_weights(self.weights_, k)
+        polished = _fit_rank(spectral, k, U, start, _POLISH_ITER, self.task_weight_)
+        self.weights_ = spectral.to_weights(polished.weights)
+        self.n_iter_ += polished.n_iter
+        self.stop_reason_ += f", {polished.reason}"
 
     def _fit_task_weights(self, features, U, rng) -> None:
-        """:meth:`_fit_folds` with each candidate task weight; keep the largest ũ_ns.
+        """:meth:`_fit_folds` with each candidate task weight; keep one by
+        :func:`choose_task_weight`.
 
-        Every candidate starts from the same random state (so the first is bit for bit the
-        fit with that weight alone). The one kept has the largest Σ‖ũ_ns‖² on the training
-        rows among the candidates whose ``validation_cost_`` is at most
-        ``ENERGY_COST_FACTOR`` times the lowest: the true u_ns is the largest of the
-        solutions eq. (5) cannot tell apart, and a fit that follows u itself is held back by
-        its held-out cost.
+        Every candidate starts from the same random state and shares the spectral
+        coordinates of ``features`` (so each is bit for bit the fit with that weight alone).
+        The choice is made on the mean fold models; when their paths saw subsamples, only
+        the chosen one is then polished on every row.
         """
         weights = AUTO_TASK_WEIGHTS if self.task_weight == "auto" else (float(self.task_weight),)
+        spectral = _Spectral(features, self._n_linear(features))
         snapshot = copy.deepcopy(rng) if len(weights) > 1 else None
         fits, energies = [], []
         for index, weight in enumerate(weights):
-            self._fit_folds(features, U, rng if index == 0 else copy.deepcopy(snapshot), weight)
+            state = rng if index == 0 else copy.deepcopy(snapshot)
+            subsampled = self._fit_folds(features, U, state, spectral, weight)
             self.task_weight_ = weight
             fits.append(_fitted_attributes(self))
             energies.append(float(np.sum((features @ self.weights_.T) ** 2)))
-        costs = np.array([fit["validation_cost_"] for fit in fits])
-        eligible = np.flatnonzero(costs <= ENERGY_COST_FACTOR * np.min(costs))
-        chosen = int(eligible[np.argmax(np.array(energies)[eligible])])
-        for name, value in fits[chosen].items():
+        costs = [fit["validation_cost_"] for fit in fits]
+        for name, value in fits[choose_task_weight(costs, energies)].items():
             setattr(self, name, value)
         self.n_iter_ = sum(fit["n_iter_"] for fit in fits)
+        if subsampled:
+            self._polish(features, U, spectral)
+        self.cost_ = _cost(self.weights_, features, U)
 
     def _n_linear(self, features) -> int:
         return features.shape[1] - self.n_basis_ if self.linear_features else 0
