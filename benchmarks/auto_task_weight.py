@@ -62,19 +62,25 @@ def fit_all(constraint: str, seed: int, arm) -> list[dict]:
     return rows
 
 
-def _eligible(rows, grid):
+def _eligible(rows, grid, per_energy=False):
+    """The rows of ``grid`` whose held-out cost (per unit of energy) is within
+    ENERGY_COST_FACTOR of the lowest."""
     chosen = [r for r in rows if r["weight"] in grid]
-    lowest = min(r["cost"] for r in chosen)
-    return [r for r in chosen if r["cost"] <= ENERGY_COST_FACTOR * lowest]
+    cost = (lambda r: r["cost"] / r["energy"]) if per_energy else (lambda r: r["cost"])
+    lowest = min(cost(r) for r in chosen)
+    return [r for r in chosen if cost(r) <= ENERGY_COST_FACTOR * lowest]
 
 
 def largest_energy(grid):
+    """The rule before: the largest energy among the fits of ``grid`` within the cost."""
     return lambda rows: max(_eligible(rows, grid), key=lambda r: r["energy"])
 
 
 def smallest_within(tolerance):
+    """choose_task_weight's rule with its tolerance set to ``tolerance``."""
+
     def rule(rows):
-        eligible = _eligible(rows, AUTO_TASK_WEIGHTS)
+        eligible = _eligible(rows, AUTO_TASK_WEIGHTS, per_energy=True)
         largest = max(r["energy"] for r in eligible)
         return next(r for r in eligible if r["energy"] >= (1 - tolerance) * largest)
 

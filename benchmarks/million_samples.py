@@ -9,10 +9,11 @@ fresh test samples. Printed: seconds for the data and for the fit, the fit proce
 memory (MB) and its growth over the process after imports and loading, S found and the
 test NNCE and NPPE; with ``--figure``, time and memory against N on log-log axes, with a
 line of slope 1 for reference. ``--task-weight`` sets step 1's ``task_weight`` (a number or
-"auto"; 0, the library default, if not given).
+"auto"; "auto", as in ``cclearn reproduce lwr``, if not given: with the library default 0
+step 1 collapses to ũ_ns ≈ 0 on these data, ``benchmarks/large_n_step1.py``).
 
     python benchmarks/million_samples.py [--sizes 1000 10000 100000 1000000] [--figure PATH]
-        [--task-weight auto]
+        [--task-weight auto|τ]
 """
 
 from __future__ import annotations
@@ -48,7 +49,7 @@ def make_data(n_samples: int, seed: int, folder: str) -> float:
     return seconds
 
 
-def fit(folder: str, seed: int, task_weight: str = "0") -> dict:
+def fit(folder: str, seed: int, task_weight: str = "auto") -> dict:
     """Load the data of ``folder``, fit, score: time and memory of this process."""
     import numpy as np
     from threadpoolctl import threadpool_limits
@@ -113,7 +114,7 @@ def main() -> None:
     parser.add_argument("--figure", help="Write the time and memory plot here (PNG).")
     parser.add_argument("--data", nargs=2, help=argparse.SUPPRESS)  # N FOLDER
     parser.add_argument("--fit", help=argparse.SUPPRESS)  # FOLDER
-    parser.add_argument("--task-weight", default="0")
+    parser.add_argument("--task-weight", default="auto")
     args = parser.parse_args()
     if args.data is not None:
         print(json.dumps({"data_s": make_data(int(args.data[0]), args.seed, args.data[1])}))

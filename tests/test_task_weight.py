@@ -127,8 +127,10 @@ def test_auto_keeps_the_fit_the_choice_rule_names_and_records_the_weight():
         ([1.0, 1.0, 1.0], [0.10, 0.92, 1.00], 1),  # 1e-5 within 10 % of the largest: kept
         ([1.0, 1.0, 1.0], [0.10, 0.50, 1.00], 2),  # both smaller weights shrank
         ([1.0, 1.0, 1.0], [0.91, 0.97, 1.00], 0),  # no shrinkage: the paper's objective
-        ([1.0, 1.0, 20.0], [0.80, 0.95, 2.00], 1),  # the last follows u: its cost excludes it
+        ([1.0, 1.0, 40.0], [0.80, 0.95, 2.00], 1),  # the last follows u: its cost excludes it
         ([30.0, 1.0, 2.0], [1.00, 0.50, 0.60], 2),  # the first is excluded by its cost
+        # a collapsed fit's tiny raw cost does not rule out the rest (per unit of energy)
+        ([1e-3, 1e-2, 2e-2], [1e-6, 0.50, 1.00], 2),
     ],
 )
 def test_choose_task_weight_takes_the_smallest_weight_that_has_not_shrunk(

@@ -119,9 +119,9 @@ _PATIENCE = 2
 # Iterations of the final polish on all rows, used only when paths were subsampled.
 _POLISH_ITER = 20
 #: The task weights ``task_weight="auto"`` fits, in increasing order. Among the fits whose
-#: held-out cost is within ENERGY_COST_FACTOR× the lowest, it keeps the one with the
-#: smallest weight whose ũ_ns energy is within ENERGY_TOLERANCE of the largest (see
-#: :meth:`NullSpaceComponent._fit_task_weights`).
+#: held-out cost per unit of ũ_ns energy is within ENERGY_COST_FACTOR× the lowest, it
+#: keeps the one with the smallest weight whose ũ_ns energy is within ENERGY_TOLERANCE of
+#: the largest (see :func:`choose_task_weight`).
 AUTO_TASK_WEIGHTS = (0.0, 1e-5, 1e-3)
 ENERGY_COST_FACTOR = 10.0
 ENERGY_TOLERANCE = 0.1
@@ -237,17 +237,23 @@ def choose_task_weight(costs, energies) -> int:
     Returns
     -------
     int
-        Among the fits whose held-out cost is at most ``ENERGY_COST_FACTOR`` times the
-        lowest (a fit that follows u itself is held back by its cost), the first, that is
-        the one with the smallest weight, whose energy is at least 1 − ``ENERGY_TOLERANCE``
-        of the largest. The true u_ns is the largest of the solutions eq. (5) cannot tell
-        apart, so a fit well below the largest energy has shrunk (collapsed towards 0 at
-        large N: ``benchmarks/large_n_step1.py``). Among those that have not, the smallest
-        weight tilts ũ_ns least out of the null space, towards u, and the tilt, not the
-        energy, is what learn Λ's NPPE follows (``benchmarks/auto_task_weight.py``).
+        Among the fits whose held-out cost per unit of ũ_ns energy is at most
+        ``ENERGY_COST_FACTOR`` times the lowest, the first (the one with the smallest
+        weight) whose energy is at least 1 − ``ENERGY_TOLERANCE`` of the largest.
+
+    Notes
+    -----
+    A fit that follows u itself is held back by its cost. The cost is taken per unit of
+    energy because a collapsed fit's raw cost is the lowest of all and would rule out the
+    rest (as it did at 10⁶ rows of the 7-joint arm). The true u_ns is the largest of the
+    solutions eq. (5) cannot tell apart, so a fit well below the largest energy has shrunk
+    (towards 0 at large N: ``benchmarks/large_n_step1.py``). Among those that have not,
+    the smallest weight tilts ũ_ns least out of the null space, towards u; the tilt, not
+    the energy, is what learn Λ's NPPE follows (``benchmarks/auto_task_weight.py``).
     """
     costs, energies = np.asarray(costs, dtype=float), np.asarray(energies, dtype=float)
-    eligible = np.flatnonzero(costs <= ENERGY_COST_FACTOR * np.min(costs))
+    per_energy = costs / np.maximum(energies, 1e-300)
+    eligible = np.flatnonzero(per_energy <= ENERGY_COST_FACTOR * np.min(per_energy))
     largest = np.max(energies[eligible])
     return int(next(i for i in eligible if energies[i] >= (1 - ENERGY_TOLERANCE) * largest))
 
@@ -437,7 +443,8 @@ class NullSpaceComponent(ActionEstimator):
         For null spaces of two or more dimensions, where eq. (5) cannot tell u_ns from
         its projections onto parts of the null space (module notes). ``"auto"`` fits
         each of ``AUTO_TASK_WEIGHTS`` (0, 1e-5 and 1e-3) and keeps, among the fits whose
-        held-out cost is within ``ENERGY_COST_FACTOR`` (10×) of the lowest, the one with the
+        held-out cost per unit of ũ_ns energy is within ``ENERGY_COST_FACTOR`` (10×) of the
+        lowest, the one with the
         smallest weight whose ũ_ns has at least 1 − ``ENERGY_TOLERANCE`` (90 %) of the
         largest energy.
         0 is the paper's objective.
