@@ -28,8 +28,9 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.linalg import LinAlgError, cho_factor, cho_solve, solve_triangular
+from scipy.linalg import solve_triangular
 from scipy.linalg.blas import dsyrk
+from scipy.linalg.lapack import dpotrf, dpotrs
 from threadpoolctl import threadpool_limits
 
 __all__ = [
@@ -141,74 +142,122 @@ def gauss_newton_system(
     n_samples, n_residuals, n_outputs = g.shape
     n_params = n_outputs * features.shape[1]
     gradient = (np.einsum("nkp,nk->pn", g, r) @ features).ravel()
-    hessian = np.zeros((n_params, n_params))
+    hessian = None
     block = max(1, _BLOCK_ENTRIES // max(1, n_residuals * n_params))
     for start in range(0, n_samples, block):  # blocks of samples bound the memory
         stop = min(start + block, n_samples)
         rows = np.einsum("nkp,nm->nkpm", g[start:stop], features[start:stop]).reshape(-1, n_params)
-        # the upper triangle of rowsᵀrows (BLAS syrk: half the work of a full product)
-        hessian += dsyrk(1.0, rows.T, trans=0)  # rows.T is Fortran-ordered: no copy
-    upper = np.triu(hessian)
-    return upper + np.triu(upper, 1).T, gradient
-
-
-def _scaled_step(
-    hessian: NDArray[np.float64],
-    gradient: NDArray[np.float64],
-    scale: NDArray[np.float64],
-    radius: float,
-    damping: float,
-) -> tuple[NDArray[np.float64] | None, float]:
-    """The Levenberg–Marquardt step of length about ``radius`` in scaled coordinates.
-
-    With H̃ = D⁻¹ H D⁻¹ and g̃ = D⁻¹ g, the step is p(λ) = −(H̃ + λI)⁻¹ g̃: the Gauss–Newton
-    step (λ = 0) if it lies inside the trust region, else the λ with ‖p(λ)‖ = radius
-    (within 10 %), found by Moré's safeguarded Newton iteration on 1/‖p(λ)‖, starting
-    from the previous λ. Each trial λ costs one Cholesky factorisation.
-
-    Returns
-    -------
-    p : ndarray of shape (P,) or None
-        The scaled step (the weights move by p / D), or None if no λ gave a factorisation.
-    damping : float
-        The λ used.
-    """
-    scaled_hessian = hessian / np.outer(scale, scale)
-    scaled_gradient = gradient / scale
-    identity = np.eye(len(gradient))
-
-    def solve(lam: float):
-        try:
-            factor = cho_factor(scaled_hessian + lam * identity, lower=True, check_finite=False)
-        except (LinAlgError, ValueError):
-            return None, None
-        return -cho_solve(factor, scaled_gradient, check_finite=False), factor[0]
-
-    step, _ = solve(0.0)
-    if step is not None and np.all(np.isfinite(step)) and np.linalg.norm(step) <= 1.1 * radius:
-        return step, 0.0
-    gradient_norm = float(np.linalg.norm(scaled_gradient))
-    lower, upper = 0.0, gradient_norm / radius
-    floor = 1e-12 * (1.0 + float(np.max(np.diag(scaled_hessian))))
-    lam = min(max(damping, floor), upper) if damping > 0 else max(floor, 1e-3 * upper)
-    step = None
-    for _ in range(12):
-        step, factor = solve(lam)
-        if step is None:  # not positive definite at this λ: move up
-            lower, lam = lam, max(2.0 * lam, floor)
-            continue
-        length = float(np.linalg.norm(step))
-        if abs(length - radius) <= 0.1 * radius:
-            break
-        if length > radius:
-            lower = max(lower, lam)
+        # the upper triangle of rowsᵀrows by BLAS syrk (rows.T is Fortran-ordered: no
+        # copy), written into zeros so that the lower triangle is known to be 0
+        upper = dsyrk(
+            1.0, rows.T, trans=0, c=np.zeros((n_params, n_params), order="F"), overwrite_c=1
+        )
+        if hessian is None:
+            hessian = upper
         else:
-            upper = min(upper, lam)
-        q = solve_triangular(np.tril(factor), step, lower=True, check_finite=False)
-        candidate = lam + (length / float(np.linalg.norm(q))) ** 2 * (length - radius) / radius
-        lam = candidate if lower < candidate < upper else 0.5 * (lower + upper)
-        lam = max(lam, floor)
-    return step, lam
+            hessian += upper
+    return _mirror_upper(hessian), gradient
+
+
+def _mirror_upper(upper: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The symmetric matrix with the upper triangle of ``upper``, whose strict lower
+    triangle is zero: U + Uᵀ with U's diagonal put back (cheaper than masking with
+    np.triu, and the same numbers: every entry is one value plus an exact 0)."""
+    diagonal = np.diag(upper).copy()
+    symmetric = upper + upper.T
+    np.fill_diagonal(symmetric, diagonal)
+    return symmetric
+
+
+class _DampedSystem:
+    """The scaled Gauss–Newton system of one iteration, and its Levenberg–Marquardt steps.
+
+    With H̃ = D⁻¹ H D⁻¹ and g̃ = D⁻¹ g (``scaled_hessian`` and ``scaled_gradient``), the
+    step is p(λ) = −(H̃ + λI)⁻¹ g̃. :func:`minimise` asks for one step per trust radius
+    tried in the iteration, each a search over λ that starts with the Gauss–Newton step
+    p(0). Every p(λ) is computed once and kept: on the three-link arm a third of the
+    factorisations were repeats, of λ = 0 for every radius, and of the same λ again and
+    again where the search cannot move (at the floor on λ, with a singular H̃).
+    """
+
+    def __init__(self, scaled_hessian: NDArray[np.float64], scaled_gradient: NDArray[np.float64]):
+        self.hessian, self.gradient = scaled_hessian, scaled_gradient
+        self.diagonal = np.diag(scaled_hessian)
+        self._shifted = np.empty_like(scaled_hessian, order="F")
+        self._trials: dict[float, tuple[NDArray[np.float64], float] | None] = {}
+
+    def _solve(self, lam: float) -> tuple[NDArray[np.float64], float] | None:
+        """p(λ) and ‖L⁻¹p(λ)‖ (L the Cholesky factor of H̃ + λI), or None if H̃ + λI is
+        not positive definite.
+
+        H̃ + λI is formed without λI: the diagonal is shifted in a copy (the same values
+        as adding λ times the identity). LAPACK is called directly: these systems are
+        small and solved thousands of times a fit, where SciPy's checking wrappers cost
+        more than the factorisation (the same routines, so the same numbers).
+        """
+        if lam in self._trials:
+            return self._trials[lam]
+        shifted = self._shifted
+        shifted[...] = self.hessian
+        shifted.flat[:: len(self.diagonal) + 1] = self.diagonal + lam
+        factor, info = dpotrf(shifted, lower=1, clean=0, overwrite_a=1)
+        trial = None
+        if info == 0:  # else not positive definite (info > 0), or invalid input
+            step = -dpotrs(factor, self.gradient, lower=1)[0]
+            # q = L⁻¹p for Moré's update of λ. Only the lower triangle is read; the
+            # C-ordered copy makes LAPACK take the same (transposed) path, and so give
+            # the same rounding, as the triangle that np.tril copied out before
+            q = solve_triangular(
+                np.ascontiguousarray(factor), step, lower=True, check_finite=False
+            )
+            trial = (step, float(np.linalg.norm(q)))
+        self._trials[lam] = trial
+        return trial
+
+    def step(self, radius: float, damping: float) -> tuple[NDArray[np.float64] | None, float]:
+        """The Levenberg–Marquardt step of length about ``radius`` in scaled coordinates.
+
+        The Gauss–Newton step (λ = 0) if it lies inside the trust region, else the λ with
+        ‖p(λ)‖ = radius (within 10 %), found by Moré's safeguarded Newton iteration on
+        1/‖p(λ)‖, starting from the previous λ (``damping``). Each new trial λ costs one
+        Cholesky factorisation.
+
+        Returns
+        -------
+        p : ndarray of shape (P,) or None
+            The scaled step (the weights move by p / D), or None if no λ gave a
+            factorisation.
+        damping : float
+            The λ used.
+        """
+        trial = self._solve(0.0)
+        if trial is not None:
+            step = trial[0]
+            if np.all(np.isfinite(step)) and np.linalg.norm(step) <= 1.1 * radius:
+                return step, 0.0
+        gradient_norm = float(np.linalg.norm(self.gradient))
+        lower, upper = 0.0, gradient_norm / radius
+        floor = 1e-12 * (1.0 + float(np.max(self.diagonal)))
+        lam = min(max(damping, floor), upper) if damping > 0 else max(floor, 1e-3 * upper)
+        step = None
+        for _ in range(12):
+            trial = self._solve(lam)
+            if trial is None:  # not positive definite at this λ: move up
+                step = None
+                lower, lam = lam, max(2.0 * lam, floor)
+                continue
+            step, q_norm = trial
+            length = float(np.linalg.norm(step))
+            if abs(length - radius) <= 0.1 * radius:
+                break
+            if length > radius:
+                lower = max(lower, lam)
+            else:
+                upper = min(upper, lam)
+            candidate = lam + (length / q_norm) ** 2 * (length - radius) / radius
+            lam = candidate if lower < candidate < upper else 0.5 * (lower + upper)
+            lam = max(lam, floor)
+        return step, lam
 
 
 def minimise(
@@ -227,7 +276,7 @@ def minimise(
     The trust-region form of MINPACK's ``lmder`` (Moré 1978): steps are taken in the
     coordinates scaled by D = √diag(JᵀJ) (its running maximum over iterations), their
     length bounded by a radius that grows after good steps and shrinks after poor ones;
-    the damping λ that meets the radius is found by :func:`_scaled_step`. JᵀJ and Jᵀr
+    the damping λ that meets the radius is found by :meth:`_DampedSystem.step`. JᵀJ and Jᵀr
     come from :func:`gauss_newton_system` (never the whole Jacobian).
 
     Parameters
@@ -278,8 +327,10 @@ def minimise(
         size = float(np.linalg.norm(scale * weights.ravel()))
         if radius is None:
             radius = 100.0 * size if size > 0 else 100.0
+        # the scaled system is the same for every radius tried in this iteration
+        damped = _DampedSystem(hessian / np.outer(scale, scale), gradient / scale)
         while True:
-            step, damping = _scaled_step(hessian, gradient, scale, radius, damping)
+            step, damping = damped.step(radius, damping)
             if step is None or not np.all(np.isfinite(step)):
                 return LMResult(weights, cost, iteration + 1, "no_descent")
             change = step / scale
