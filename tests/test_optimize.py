@@ -1,12 +1,13 @@
 """The structured Levenberg–Marquardt solver against SciPy's MINPACK solver."""
 
 import numpy as np
+import pytest
 from numpy.testing import assert_allclose
 from scipy.optimize import least_squares
 
 from cclearn._basis import RadialBasis
 from cclearn._null_space import null_space_residuals
-from cclearn._optimize import StructuredResiduals, gauss_newton_system, minimise
+from cclearn._optimize import StructuredResiduals, gauss_newton_system, kronecker_gram, minimise
 
 
 def _problem(seed=0, n=60, q=2, m=5):
@@ -31,6 +32,22 @@ def test_gauss_newton_system_equals_dense_products():
     J = _dense_jacobian(evaluated, features)
     assert_allclose(hessian, J.T @ J, rtol=1e-12, atol=1e-12)
     assert_allclose(gradient, J.T @ evaluated.residuals.ravel(), rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("n_residuals, n_outputs", [(1, 1), (3, 4), (2, 3)])
+def test_kronecker_gram_equals_the_dense_product(n_residuals, n_outputs, monkeypatch):
+    """JᵀJ from the blocks Fᵀ diag(G_ab) F equals the dense product of the rows of J, also
+    when the samples are taken in several blocks."""
+    rng = np.random.default_rng(n_residuals)
+    features = rng.random((70, 6))
+    g = rng.standard_normal((70, n_residuals, n_outputs))
+    J = _dense_jacobian(StructuredResiduals(np.zeros((70, n_residuals)), g), features)
+    dense = J.T @ J
+    gram = kronecker_gram(g, features)
+    assert_allclose(gram, dense, rtol=1e-10, atol=1e-10 * np.abs(dense).max())
+    assert np.array_equal(gram, gram.T)
+    monkeypatch.setattr("cclearn._optimize._CACHE_ENTRIES", 100)  # blocks of a few samples
+    assert_allclose(kronecker_gram(g, features), gram, rtol=1e-12, atol=1e-12)
 
 
 def test_null_space_jacobian_matches_finite_differences():

@@ -40,8 +40,10 @@ __all__ = [
     "Screened",
     "StructuredResiduals",
     "gauss_newton_system",
+    "kronecker_gram",
     "lowest_cost",
     "minimise",
+    "mirror_upper",
     "screen_and_refine",
     "screening_subset",
     "single_threaded_blas",
@@ -50,6 +52,10 @@ __all__ = [
 
 # Rows of the dense Jacobian block formed at once (rows × parameters doubles).
 _BLOCK_ENTRIES = 4_000_000
+# Doubles in each temporary of :func:`kronecker_gram`'s blocks of samples: small enough to
+# stay in the cache (on the refinement's system, 2,500 samples × 1,000 entries at once took
+# 15–28 ms against 11.5 ms in blocks of 512 samples)
+_CACHE_ENTRIES = 2**19
 #: Starts are screened (:func:`screen_and_refine`) on a random subset of at most this many
 #: rows: step 1's first stage and the state-dependent vectors of step 2.
 SCREEN_SAMPLES = 5_000
@@ -156,17 +162,71 @@ def gauss_newton_system(
             hessian = upper
         else:
             hessian += upper
-    return _mirror_upper(hessian), gradient
+    return mirror_upper(hessian), gradient
 
 
-def _mirror_upper(upper: NDArray[np.float64]) -> NDArray[np.float64]:
-    """The symmetric matrix with the upper triangle of ``upper``, whose strict lower
-    triangle is zero: U + Uᵀ with U's diagonal put back (cheaper than masking with
-    np.triu, and the same numbers: every entry is one value plus an exact 0)."""
+def mirror_upper(upper: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The symmetric matrix with the upper triangle of ``upper``.
+
+    U + Uᵀ with U's diagonal put back: cheaper than masking with ``np.triu``, and the
+    same numbers, every entry being one value plus an exact 0.
+
+    Parameters
+    ----------
+    upper : ndarray of shape (P, P)
+        Zero below the diagonal (a ``syrk`` result written into zeros).
+
+    Returns
+    -------
+    ndarray of shape (P, P)
+    """
     diagonal = np.diag(upper).copy()
     symmetric = upper + upper.T
     np.fill_diagonal(symmetric, diagonal)
     return symmetric
+
+
+def kronecker_gram(g: NDArray[np.float64], features: NDArray[np.float64]) -> NDArray[np.float64]:
+    """JᵀJ for Jacobian rows g_{n,k} ⊗ f_n, from its Kronecker structure.
+
+    JᵀJ = Σ_n G_n ⊗ f_n f_nᵀ with G_n = Σ_k g_{n,k} g_{n,k}ᵀ (P × P), so block (a, b) is
+    Fᵀ diag(G_{:,a,b}) F. That is P(P+1)/2 · N · M² products (one GEMM for all blocks),
+    against K · N · (P·M)² for the product of the rows of J (half that by ``syrk``, which
+    OpenBLAS here runs no faster than the full GEMM at these sizes): for the refinement
+    (K = n_action = 3, P = 4, M = 100, N = 2,500) 4.8× fewer, measured 2.6× faster. With
+    K = 1 (steps 1 and 2) :func:`gauss_newton_system`'s ``syrk`` on the rows is the
+    cheaper, and those fits keep it.
+
+    Parameters
+    ----------
+    g : ndarray of shape (n_samples, K, P)
+    features : ndarray of shape (n_samples, M)
+
+    Returns
+    -------
+    ndarray of shape (P*M, P*M)
+        Symmetric (the upper triangle, mirrored), parameters ordered (p, m) as in
+        :func:`gauss_newton_system`.
+    """
+    n_samples, _, n_outputs = g.shape
+    n_features = features.shape[1]
+    first, second = np.triu_indices(n_outputs)  # the blocks (a, b), a ≤ b
+    n_pairs = len(first)
+    pairs = np.einsum("nka,nkb->nab", g, g)[:, first, second]  # G_n[a, b], (n, pairs)
+    blocks = np.zeros((n_features, n_pairs * n_features))
+    chunk = max(1, _CACHE_ENTRIES // (n_pairs * n_features))
+    for start in range(0, n_samples, chunk):
+        f = features[start : start + chunk]
+        # [G_n,ab f_n] for every pair side by side: one GEMM gives every block at once
+        weighted = np.einsum("nc,nm->ncm", pairs[start : start + chunk], f)
+        blocks += f.T @ weighted.reshape(len(f), -1)
+    blocks = blocks.reshape(n_features, n_pairs, n_features).transpose(1, 0, 2)
+    gram = np.zeros((n_outputs, n_features, n_outputs, n_features))
+    gram[first, :, second, :] = blocks
+    gram = gram.reshape(n_outputs * n_features, -1)
+    # only the blocks a ≤ b were filled: mirror the upper triangle (whose diagonal blocks
+    # are each one GEMM's, symmetric up to rounding) into the lower one
+    return mirror_upper(np.triu(gram))
 
 
 class _DampedSystem:
