@@ -7,7 +7,13 @@ from scipy.optimize import least_squares
 
 from cclearn._basis import RadialBasis
 from cclearn._null_space import null_space_residuals
-from cclearn._optimize import StructuredResiduals, gauss_newton_system, kronecker_gram, minimise
+from cclearn._optimize import (
+    StructuredResiduals,
+    _DampedSystem,
+    gauss_newton_system,
+    kronecker_gram,
+    minimise,
+)
 
 
 def _problem(seed=0, n=60, q=2, m=5):
@@ -48,6 +54,18 @@ def test_kronecker_gram_equals_the_dense_product(n_residuals, n_outputs, monkeyp
     assert np.array_equal(gram, gram.T)
     monkeypatch.setattr("cclearn._optimize._CACHE_ENTRIES", 100)  # blocks of a few samples
     assert_allclose(kronecker_gram(g, features), gram, rtol=1e-12, atol=1e-12)
+
+
+def test_damped_step_falls_back_to_the_last_lambda_that_factorised():
+    """H̃ slightly indefinite (as rounding leaves a rank-deficient JᵀJ) and a radius that
+    asks for λ → 0: the search alternates between λ = 2e-12, which does not factorise,
+    and 4e-12, which does, and its last trial fails. The step of 4e-12 is returned
+    (before: no step, and the fit stopped with "no_descent")."""
+    system = _DampedSystem(np.diag([1.0, -3e-12]), np.array([0.0, 1.0]))
+    step, lam = system.step(radius=1e30, damping=4e-12)
+    assert lam == 4e-12
+    assert_allclose(step, [0.0, -1.0 / (4e-12 - 3e-12)], rtol=1e-3)
+    assert system._solve(2e-12) is None  # the λ it tried last
 
 
 def test_null_space_jacobian_matches_finite_differences():

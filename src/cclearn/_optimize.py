@@ -280,12 +280,13 @@ class _DampedSystem:
         The Gauss–Newton step (λ = 0) if it lies inside the trust region, else the λ with
         ‖p(λ)‖ = radius (within 10 %), found by Moré's safeguarded Newton iteration on
         1/‖p(λ)‖, starting from the previous λ (``damping``). Each new trial λ costs one
-        Cholesky factorisation.
+        Cholesky factorisation. If the last λ tried does not factorise, the step of the
+        last one that did is returned with its λ.
 
         Returns
         -------
         p : ndarray of shape (P,) or None
-            The scaled step (the weights move by p / D), or None if no λ gave a
+            The scaled step (the weights move by p / D), or None if no λ tried gave a
             factorisation.
         damping : float
             The λ used.
@@ -299,7 +300,7 @@ class _DampedSystem:
         lower, upper = 0.0, gradient_norm / radius
         floor = 1e-12 * (1.0 + float(np.max(self.diagonal)))
         lam = min(max(damping, floor), upper) if damping > 0 else max(floor, 1e-3 * upper)
-        step = None
+        step, factorised = None, None
         for _ in range(12):
             trial = self._solve(lam)
             if trial is None:  # not positive definite at this λ: move up
@@ -307,6 +308,7 @@ class _DampedSystem:
                 lower, lam = lam, max(2.0 * lam, floor)
                 continue
             step, q_norm = trial
+            factorised = step, lam
             length = float(np.linalg.norm(step))
             if abs(length - radius) <= 0.1 * radius:
                 break
@@ -317,6 +319,12 @@ class _DampedSystem:
             candidate = lam + (length / q_norm) ** 2 * (length - radius) / radius
             lam = candidate if lower < candidate < upper else 0.5 * (lower + upper)
             lam = max(lam, floor)
+        if step is None and factorised is not None:
+            # the last λ tried did not factorise but an earlier one did: the search ended
+            # at the edge of positive definiteness (rounding leaves a rank-deficient JᵀJ
+            # slightly indefinite, and a step longer than the radius needs λ → 0). Take
+            # the last step that exists rather than none, which would end the fit
+            return factorised
         return step, lam
 
 
