@@ -5,13 +5,17 @@ Run on demand:  python benchmarks/bench_fit.py [--repeats 5] [--skip-large]
 
 Prints a Markdown table: median and spread of wall-clock seconds over the repeats, and the
 peak resident memory of the process after each case (the 100,000-point case runs in its own
-process so that its memory is its own).
+process so that its memory is its own). Below it, the 2,500-point arm fit split into its
+steps: step 1 (``NullSpaceComponent``, with the split of u into ũ_ns and ũ_ts), the paper's
+step 2 (``ConstraintModel``) and the refinement, medians over the same runs, timed between
+the INFO records that ``ProjectionLearner.fit`` logs as each step starts.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import logging
 import resource
 import subprocess
 import sys
@@ -28,6 +32,30 @@ CASES = {
 }
 
 
+# the records ProjectionLearner.fit logs as each step starts, by their first words
+STEPS = {"step 1": "step 1", "step 2": "step 2", "refinement": "refinement"}
+
+
+class _StepClock(logging.Handler):
+    """Collects (step, time) at each INFO record of ``cclearn._projection``."""
+
+    def __init__(self):
+        super().__init__(logging.INFO)
+        self.marks: list[tuple[str, float]] = []
+
+    def emit(self, record: logging.LogRecord) -> None:
+        message = record.getMessage()
+        for prefix, step in STEPS.items():
+            if message.startswith(prefix):
+                self.marks.append((step, time.perf_counter()))
+
+
+def _step_seconds(marks: list[tuple[str, float]], end: float) -> dict[str, float]:
+    """Seconds from each step's record to the next one (the last: to ``end``)."""
+    stops = [t for _, t in marks[1:]] + [end]
+    return {step: stop - start for (step, start), stop in zip(marks, stops, strict=True)}
+
+
 def _data(case: str, seed: int):
     from cclearn.systems import make_arm, make_toy
 
@@ -41,7 +69,12 @@ def _data(case: str, seed: int):
 def run_case(case: str, repeats: int) -> dict:
     from cclearn import PolicyLearner, ProjectionLearner
 
-    times, found = [], []
+    times, found, steps = [], [], []
+    clock = _StepClock()
+    log = logging.getLogger("cclearn._projection")
+    log.setLevel(logging.INFO)
+    log.propagate = False
+    log.addHandler(clock)
     for seed in range(repeats):
         data, n_basis = _data(case, seed)
         if case == "policy":
@@ -53,12 +86,21 @@ def run_case(case: str, repeats: int) -> dict:
             continue
         method = "closed_form" if case == "arm-closed" else "iterative"
         model = ProjectionLearner(n_basis=n_basis, method=method, random_state=seed)
+        clock.marks.clear()
         start = time.perf_counter()
         model.fit(data.X, data.U)
-        times.append(time.perf_counter() - start)
+        end = time.perf_counter()
+        times.append(end - start)
+        steps.append(_step_seconds(clock.marks, end))
         found.append(model.n_constraints_)
     peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    return {"case": case, "times": times, "n_constraints": found, "peak_mb": peak_mb}
+    return {
+        "case": case,
+        "times": times,
+        "n_constraints": found,
+        "peak_mb": peak_mb,
+        "steps": steps,
+    }
 
 
 def _found(values: list[int]) -> str:
@@ -94,6 +136,15 @@ def main() -> None:
             f"| {CASES[row['case']]} | {len(t)} | {np.median(t):.3f} | {t.min():.3f} | "
             f"{t.max():.3f} | {_found(row['n_constraints'])} | {row['peak_mb']:.0f} |"
         )
+    for row in rows:
+        if row["case"] == "arm":
+            medians = {
+                step: np.median([seconds.get(step, 0.0) for seconds in row["steps"]])
+                for step in STEPS.values()
+            }
+            parts = ", ".join(f"{step} {value:.2f} s" for step, value in medians.items())
+            runs = len(row["steps"])
+            print(f"\nThree-link arm, 2,500 points, by step (medians of {runs} runs): {parts}")
 
 
 if __name__ == "__main__":
