@@ -28,8 +28,9 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.linalg import LinAlgError, cho_factor, cho_solve, solve_triangular
+from scipy.linalg import solve_triangular
 from scipy.linalg.blas import dsyrk
+from scipy.linalg.lapack import dpotrf, dpotrs
 from threadpoolctl import threadpool_limits
 
 __all__ = [
@@ -39,8 +40,10 @@ __all__ = [
     "Screened",
     "StructuredResiduals",
     "gauss_newton_system",
+    "kronecker_gram",
     "lowest_cost",
     "minimise",
+    "mirror_upper",
     "screen_and_refine",
     "screening_subset",
     "single_threaded_blas",
@@ -49,6 +52,10 @@ __all__ = [
 
 # Rows of the dense Jacobian block formed at once (rows × parameters doubles).
 _BLOCK_ENTRIES = 4_000_000
+# Doubles in each temporary of :func:`kronecker_gram`'s blocks of samples: small enough to
+# stay in the cache (on the refinement's system, 2,500 samples × 1,000 entries at once took
+# 15–28 ms against 11.5 ms in blocks of 512 samples)
+_CACHE_ENTRIES = 2**19
 #: Starts are screened (:func:`screen_and_refine`) on a random subset of at most this many
 #: rows: step 1's first stage and the state-dependent vectors of step 2.
 SCREEN_SAMPLES = 5_000
@@ -141,74 +148,184 @@ def gauss_newton_system(
     n_samples, n_residuals, n_outputs = g.shape
     n_params = n_outputs * features.shape[1]
     gradient = (np.einsum("nkp,nk->pn", g, r) @ features).ravel()
-    hessian = np.zeros((n_params, n_params))
+    hessian = None
     block = max(1, _BLOCK_ENTRIES // max(1, n_residuals * n_params))
     for start in range(0, n_samples, block):  # blocks of samples bound the memory
         stop = min(start + block, n_samples)
         rows = np.einsum("nkp,nm->nkpm", g[start:stop], features[start:stop]).reshape(-1, n_params)
-        # the upper triangle of rowsᵀrows (BLAS syrk: half the work of a full product)
-        hessian += dsyrk(1.0, rows.T, trans=0)  # rows.T is Fortran-ordered: no copy
-    upper = np.triu(hessian)
-    return upper + np.triu(upper, 1).T, gradient
+        # the upper triangle of rowsᵀrows by BLAS syrk (rows.T is Fortran-ordered: no
+        # copy), written into zeros so that the lower triangle is known to be 0
+        upper = dsyrk(
+            1.0, rows.T, trans=0, c=np.zeros((n_params, n_params), order="F"), overwrite_c=1
+        )
+        if hessian is None:
+            hessian = upper
+        else:
+            hessian += upper
+    return mirror_upper(hessian), gradient
 
 
-def _scaled_step(
-    hessian: NDArray[np.float64],
-    gradient: NDArray[np.float64],
-    scale: NDArray[np.float64],
-    radius: float,
-    damping: float,
-) -> tuple[NDArray[np.float64] | None, float]:
-    """The Levenberg–Marquardt step of length about ``radius`` in scaled coordinates.
+def mirror_upper(upper: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The symmetric matrix with the upper triangle of ``upper``.
 
-    With H̃ = D⁻¹ H D⁻¹ and g̃ = D⁻¹ g, the step is p(λ) = −(H̃ + λI)⁻¹ g̃: the Gauss–Newton
-    step (λ = 0) if it lies inside the trust region, else the λ with ‖p(λ)‖ = radius
-    (within 10 %), found by Moré's safeguarded Newton iteration on 1/‖p(λ)‖, starting
-    from the previous λ. Each trial λ costs one Cholesky factorisation.
+    U + Uᵀ with U's diagonal put back: cheaper than masking with ``np.triu``, and the
+    same numbers, every entry being one value plus an exact 0.
+
+    Parameters
+    ----------
+    upper : ndarray of shape (P, P)
+        Zero below the diagonal (a ``syrk`` result written into zeros).
 
     Returns
     -------
-    p : ndarray of shape (P,) or None
-        The scaled step (the weights move by p / D), or None if no λ gave a factorisation.
-    damping : float
-        The λ used.
+    ndarray of shape (P, P)
     """
-    scaled_hessian = hessian / np.outer(scale, scale)
-    scaled_gradient = gradient / scale
-    identity = np.eye(len(gradient))
+    diagonal = np.diag(upper).copy()
+    symmetric = upper + upper.T
+    np.fill_diagonal(symmetric, diagonal)
+    return symmetric
 
-    def solve(lam: float):
-        try:
-            factor = cho_factor(scaled_hessian + lam * identity, lower=True, check_finite=False)
-        except (LinAlgError, ValueError):
-            return None, None
-        return -cho_solve(factor, scaled_gradient, check_finite=False), factor[0]
 
-    step, _ = solve(0.0)
-    if step is not None and np.all(np.isfinite(step)) and np.linalg.norm(step) <= 1.1 * radius:
-        return step, 0.0
-    gradient_norm = float(np.linalg.norm(scaled_gradient))
-    lower, upper = 0.0, gradient_norm / radius
-    floor = 1e-12 * (1.0 + float(np.max(np.diag(scaled_hessian))))
-    lam = min(max(damping, floor), upper) if damping > 0 else max(floor, 1e-3 * upper)
-    step = None
-    for _ in range(12):
-        step, factor = solve(lam)
-        if step is None:  # not positive definite at this λ: move up
-            lower, lam = lam, max(2.0 * lam, floor)
-            continue
-        length = float(np.linalg.norm(step))
-        if abs(length - radius) <= 0.1 * radius:
-            break
-        if length > radius:
-            lower = max(lower, lam)
-        else:
-            upper = min(upper, lam)
-        q = solve_triangular(np.tril(factor), step, lower=True, check_finite=False)
-        candidate = lam + (length / float(np.linalg.norm(q))) ** 2 * (length - radius) / radius
-        lam = candidate if lower < candidate < upper else 0.5 * (lower + upper)
-        lam = max(lam, floor)
-    return step, lam
+def kronecker_gram(g: NDArray[np.float64], features: NDArray[np.float64]) -> NDArray[np.float64]:
+    """JᵀJ for Jacobian rows g_{n,k} ⊗ f_n, from its Kronecker structure.
+
+    JᵀJ = Σ_n G_n ⊗ f_n f_nᵀ with G_n = Σ_k g_{n,k} g_{n,k}ᵀ (P × P), so block (a, b) is
+    Fᵀ diag(G_{:,a,b}) F. That is P(P+1)/2 · N · M² products (one GEMM for all blocks),
+    against K · N · (P·M)² for the product of the rows of J (half that by ``syrk``, which
+    OpenBLAS here runs no faster than the full GEMM at these sizes): for the refinement
+    (K = n_action = 3, P = 4, M = 100, N = 2,500) 4.8× fewer, measured 2.6× faster. With
+    K = 1 (steps 1 and 2) :func:`gauss_newton_system`'s ``syrk`` on the rows is the
+    cheaper, and those fits keep it.
+
+    Parameters
+    ----------
+    g : ndarray of shape (n_samples, K, P)
+    features : ndarray of shape (n_samples, M)
+
+    Returns
+    -------
+    ndarray of shape (P*M, P*M)
+        Symmetric (the upper triangle, mirrored), parameters ordered (p, m) as in
+        :func:`gauss_newton_system`.
+    """
+    n_samples, _, n_outputs = g.shape
+    n_features = features.shape[1]
+    first, second = np.triu_indices(n_outputs)  # the blocks (a, b), a ≤ b
+    n_pairs = len(first)
+    pairs = np.einsum("nka,nkb->nab", g, g)[:, first, second]  # G_n[a, b], (n, pairs)
+    blocks = np.zeros((n_features, n_pairs * n_features))
+    chunk = max(1, _CACHE_ENTRIES // (n_pairs * n_features))
+    for start in range(0, n_samples, chunk):
+        f = features[start : start + chunk]
+        # [G_n,ab f_n] for every pair side by side: one GEMM gives every block at once
+        weighted = np.einsum("nc,nm->ncm", pairs[start : start + chunk], f)
+        blocks += f.T @ weighted.reshape(len(f), -1)
+    blocks = blocks.reshape(n_features, n_pairs, n_features).transpose(1, 0, 2)
+    gram = np.zeros((n_outputs, n_features, n_outputs, n_features))
+    gram[first, :, second, :] = blocks
+    gram = gram.reshape(n_outputs * n_features, -1)
+    # only the blocks a ≤ b were filled: mirror the upper triangle (whose diagonal blocks
+    # are each one GEMM's, symmetric up to rounding) into the lower one
+    return mirror_upper(np.triu(gram))
+
+
+class _DampedSystem:
+    """The scaled Gauss–Newton system of one iteration, and its Levenberg–Marquardt steps.
+
+    With H̃ = D⁻¹ H D⁻¹ and g̃ = D⁻¹ g (``scaled_hessian`` and ``scaled_gradient``), the
+    step is p(λ) = −(H̃ + λI)⁻¹ g̃. :func:`minimise` asks for one step per trust radius
+    tried in the iteration, each a search over λ that starts with the Gauss–Newton step
+    p(0). Every p(λ) is computed once and kept: on the three-link arm a third of the
+    factorisations were repeats, of λ = 0 for every radius, and of the same λ again and
+    again where the search cannot move (at the floor on λ, with a singular H̃).
+    """
+
+    def __init__(self, scaled_hessian: NDArray[np.float64], scaled_gradient: NDArray[np.float64]):
+        self.hessian, self.gradient = scaled_hessian, scaled_gradient
+        self.diagonal = np.diag(scaled_hessian)
+        self._shifted = np.empty_like(scaled_hessian, order="F")
+        self._trials: dict[float, tuple[NDArray[np.float64], float] | None] = {}
+
+    def _solve(self, lam: float) -> tuple[NDArray[np.float64], float] | None:
+        """p(λ) and ‖L⁻¹p(λ)‖ (L the Cholesky factor of H̃ + λI), or None if H̃ + λI is
+        not positive definite.
+
+        H̃ + λI is formed without λI: the diagonal is shifted in a copy (the same values
+        as adding λ times the identity). LAPACK is called directly: these systems are
+        small and solved thousands of times a fit, where SciPy's checking wrappers cost
+        more than the factorisation (the same routines, so the same numbers).
+        """
+        if lam in self._trials:
+            return self._trials[lam]
+        shifted = self._shifted
+        shifted[...] = self.hessian
+        shifted.flat[:: len(self.diagonal) + 1] = self.diagonal + lam
+        factor, info = dpotrf(shifted, lower=1, clean=0, overwrite_a=1)
+        trial = None
+        if info == 0:  # else not positive definite (info > 0), or invalid input
+            step = -dpotrs(factor, self.gradient, lower=1)[0]
+            # q = L⁻¹p for Moré's update of λ. Only the lower triangle is read; the
+            # C-ordered copy makes LAPACK take the same (transposed) path, and so give
+            # the same rounding, as the triangle that np.tril copied out before
+            q = solve_triangular(
+                np.ascontiguousarray(factor), step, lower=True, check_finite=False
+            )
+            trial = (step, float(np.linalg.norm(q)))
+        self._trials[lam] = trial
+        return trial
+
+    def step(self, radius: float, damping: float) -> tuple[NDArray[np.float64] | None, float]:
+        """The Levenberg–Marquardt step of length about ``radius`` in scaled coordinates.
+
+        The Gauss–Newton step (λ = 0) if it lies inside the trust region, else the λ with
+        ‖p(λ)‖ = radius (within 10 %), found by Moré's safeguarded Newton iteration on
+        1/‖p(λ)‖, starting from the previous λ (``damping``). Each new trial λ costs one
+        Cholesky factorisation. If the last λ tried does not factorise, the step of the
+        last one that did is returned with its λ.
+
+        Returns
+        -------
+        p : ndarray of shape (P,) or None
+            The scaled step (the weights move by p / D), or None if no λ tried gave a
+            factorisation.
+        damping : float
+            The λ used.
+        """
+        trial = self._solve(0.0)
+        if trial is not None:
+            step = trial[0]
+            if np.all(np.isfinite(step)) and np.linalg.norm(step) <= 1.1 * radius:
+                return step, 0.0
+        gradient_norm = float(np.linalg.norm(self.gradient))
+        lower, upper = 0.0, gradient_norm / radius
+        floor = 1e-12 * (1.0 + float(np.max(self.diagonal)))
+        lam = min(max(damping, floor), upper) if damping > 0 else max(floor, 1e-3 * upper)
+        step, factorised = None, None
+        for _ in range(12):
+            trial = self._solve(lam)
+            if trial is None:  # not positive definite at this λ: move up
+                step = None
+                lower, lam = lam, max(2.0 * lam, floor)
+                continue
+            step, q_norm = trial
+            factorised = step, lam
+            length = float(np.linalg.norm(step))
+            if abs(length - radius) <= 0.1 * radius:
+                break
+            if length > radius:
+                lower = max(lower, lam)
+            else:
+                upper = min(upper, lam)
+            candidate = lam + (length / q_norm) ** 2 * (length - radius) / radius
+            lam = candidate if lower < candidate < upper else 0.5 * (lower + upper)
+            lam = max(lam, floor)
+        if step is None and factorised is not None:
+            # the last λ tried did not factorise but an earlier one did: the search ended
+            # at the edge of positive definiteness (rounding leaves a rank-deficient JᵀJ
+            # slightly indefinite, and a step longer than the radius needs λ → 0). Take
+            # the last step that exists rather than none, which would end the fit
+            return factorised
+        return step, lam
 
 
 def minimise(
@@ -227,7 +344,7 @@ def minimise(
     The trust-region form of MINPACK's ``lmder`` (Moré 1978): steps are taken in the
     coordinates scaled by D = √diag(JᵀJ) (its running maximum over iterations), their
     length bounded by a radius that grows after good steps and shrinks after poor ones;
-    the damping λ that meets the radius is found by :func:`_scaled_step`. JᵀJ and Jᵀr
+    the damping λ that meets the radius is found by :meth:`_DampedSystem.step`. JᵀJ and Jᵀr
     come from :func:`gauss_newton_system` (never the whole Jacobian).
 
     Parameters
@@ -278,8 +395,10 @@ def minimise(
         size = float(np.linalg.norm(scale * weights.ravel()))
         if radius is None:
             radius = 100.0 * size if size > 0 else 100.0
+        # the scaled system is the same for every radius tried in this iteration
+        damped = _DampedSystem(hessian / np.outer(scale, scale), gradient / scale)
         while True:
-            step, damping = _scaled_step(hessian, gradient, scale, radius, damping)
+            step, damping = damped.step(radius, damping)
             if step is None or not np.all(np.isfinite(step)):
                 return LMResult(weights, cost, iteration + 1, "no_descent")
             change = step / scale
