@@ -244,8 +244,9 @@ def choose_task_weight(costs, energies) -> int:
     Notes
     -----
     A fit that follows u itself is held back by its cost. The cost is taken per unit of
-    energy because a collapsed fit's raw cost is the lowest of all and would rule out the
-    rest (as it did at 10⁶ rows of the 7-joint arm). The true u_ns is the largest of the
+    energy because a collapsed fit's raw cost is the lowest of all and can rule out the
+    rest (at 10⁶ rows of the 7-joint arm the collapsed fits' raw costs were the lowest,
+    ``benchmarks/auto_choice_large_n.py``). The true u_ns is the largest of the
     solutions eq. (5) cannot tell apart, so a fit well below the largest energy has shrunk
     (towards 0 at large N: ``benchmarks/large_n_step1.py``). Among those that have not,
     the smallest weight tilts ũ_ns least out of the null space, towards u; the tilt, not
@@ -444,9 +445,8 @@ class NullSpaceComponent(ActionEstimator):
         its projections onto parts of the null space (module notes). ``"auto"`` fits
         each of ``AUTO_TASK_WEIGHTS`` (0, 1e-5 and 1e-3) and keeps, among the fits whose
         held-out cost per unit of ũ_ns energy is within ``ENERGY_COST_FACTOR`` (10×) of the
-        lowest, the one with the
-        smallest weight whose ũ_ns has at least 1 − ``ENERGY_TOLERANCE`` (90 %) of the
-        largest energy.
+        lowest, the one with the smallest weight whose ũ_ns has at least
+        1 − ``ENERGY_TOLERANCE`` (90 %) of the largest energy (:func:`choose_task_weight`).
         0 is the paper's objective.
     random_state : int, RandomState instance or None, default=None
         Seeds k-means and the random starts.

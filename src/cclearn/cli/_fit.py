@@ -132,8 +132,8 @@ def _task_weight(value: str) -> float | str:
     callback=lambda ctx, param, value: _task_weight(value),
     metavar="[τ|auto]",
     help="Step 1's weight on the task-space energy (ProjectionLearner's task_weight), for "
-    "null spaces of two or more dimensions: a number >= 0, or 'auto' to try 0 and 1e-5 "
-    "and keep the larger null-space component.",
+    "null spaces of two or more dimensions: a number >= 0, or 'auto' to try 0, 1e-5 and "
+    "1e-3 and keep the smallest whose null-space component has not shrunk.",
 )
 @quiet_option
 def fit(

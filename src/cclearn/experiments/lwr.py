@@ -60,9 +60,10 @@ METHODS = {
 #: these data (see the guide ``docs/guides/arms.md``).
 LAMBDA_TOL = 3e-3
 #: Step 1's ``task_weight``: with two to six free directions, eq. (5) alone cannot tell
-#: u_ns from its projections onto part of the null space, and ``"auto"`` keeps the larger
-#: of the fits with τ = 0 and τ = 1e-5 (:mod:`cclearn._null_space`; measured with
-#: ``benchmarks/lwr_step1.py --task-weights 0 1e-5 auto``).
+#: u_ns from its projections onto part of the null space, and ``"auto"`` keeps the smallest
+#: of τ = 0, 1e-5 and 1e-3 whose fit has not shrunk
+#: (:func:`cclearn._null_space.choose_task_weight`; measured with
+#: ``benchmarks/auto_task_weight.py``).
 TASK_WEIGHT = "auto"
 #: The goal of the issue: S right in this share of trials, learn-Λ NPPE below this value.
 GOAL = {"s_right": 0.98, "nppe": 1e-3}
