@@ -75,6 +75,15 @@ def reproduce_names() -> list[str]:
     metavar="DIR",
     help="Folder for <name>.json, <name>.md and <name>.png.",
 )
+@click.option(
+    "--checkpoint",
+    "checkpoint",
+    type=click.Path(file_okay=False, path_type=Path),
+    default=None,
+    metavar="DIR",
+    help="Save each finished trial in DIR and reuse those saved by the same code with the "
+    "same settings: rerun the same command to resume an interrupted run.",
+)
 def reproduce(
     experiment: str,
     trials: int,
@@ -83,6 +92,7 @@ def reproduce(
     backend: str,
     scheduler: str | None,
     out_dir: Path,
+    checkpoint: Path | None,
 ) -> None:
     """Reproduce a table or figure of the paper (§4), or all of them.
 
@@ -95,9 +105,12 @@ def reproduce(
     7-joint arm (the KUKA LBR iiwa 14), constraints of 1 to 5 operational-space rows.
     Writes DIR/<name>.json, DIR/<name>.md (the paper's values beside ours) and
     DIR/<name>.png. With --backend dask the trials run on a Dask cluster (the one at
-    --scheduler, or a local one).
+    --scheduler, or a local one). With --checkpoint every finished trial is saved, and a
+    rerun of the same command after an interruption runs only the trials still missing;
+    a change to cclearn or to the settings runs them all again.
     """
     from ..experiments import EXPERIMENTS
+    from ..experiments._checkpoint import trial_checkpoint
     from ..experiments._common import trial_backend
 
     if scheduler is not None and backend != "dask":
@@ -105,7 +118,9 @@ def reproduce(
     make_output_folder(out_dir)
     names = list(EXPERIMENTS) if experiment == "all" else [experiment]
     started = time.perf_counter()
-    with trial_backend(backend, scheduler, jobs):
+    if checkpoint is not None:
+        make_output_folder(checkpoint)
+    with trial_backend(backend, scheduler, jobs), trial_checkpoint(checkpoint):
         for name in names:
             EXPERIMENTS[name](out_dir, trials=trials, seed=seed, jobs=jobs)
             click.echo((out_dir / f"{name}.md").read_text(encoding="utf-8"))

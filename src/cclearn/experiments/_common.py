@@ -12,6 +12,7 @@ import json
 import math
 import os
 import sys
+import warnings
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -22,6 +23,7 @@ from numpy.typing import ArrayLike
 from .. import metrics
 from .._atomic import atomic_output
 from .._plotting import new_figure, save_figure
+from ._checkpoint import active_folder, load_trial, store_trial, trial_key
 
 __all__ = [
     "BACKENDS",
@@ -153,29 +155,55 @@ def run_trials(
 
     ``function`` must be importable (module level) so that the worker processes can
     unpickle it. A tqdm bar on stderr counts finished trials; results come back in the
-    order of ``seeds``.
+    order of ``seeds``. Inside :func:`~cclearn.experiments._checkpoint.trial_checkpoint`
+    each trial is saved as it finishes, and trials saved by the same code with the same
+    arguments are taken from the folder instead of being run.
     """
     from joblib import Parallel, delayed
     from tqdm import tqdm
 
     if n_jobs < 1:
         raise ValueError(f"the number of jobs must be at least 1; got {n_jobs}.")
-    tasks = [delayed(function)(seed, **kwargs) for seed in seeds]
+    folder = active_folder()
+    collected: list[Any] = [None] * len(seeds)
+    missing = list(range(len(seeds)))
+    if folder is not None:
+        keys = [trial_key(function, seed, kwargs) for seed in seeds]
+        missing = []
+        for index, key in enumerate(keys):
+            found, result = load_trial(folder, key)
+            if found:
+                collected[index] = result
+            else:
+                missing.append(index)
+    tasks = [delayed(function)(seeds[index], **kwargs) for index in missing]
     # inside trial_backend("dask"): every worker of the cluster, whatever n_jobs says
     n_jobs = -1 if _ON_CLUSTER else n_jobs
-    try:
-        results = Parallel(n_jobs=n_jobs, return_as="generator")(tasks)
-    except ValueError as error:  # joblib < 1.4: its Dask backend returns lists only
-        if not _ON_CLUSTER or "return_as" not in str(error):
-            raise
-        results = Parallel(n_jobs=n_jobs)(tasks)
+    results: Iterable[Any] = []
+    if tasks:
+        try:
+            results = Parallel(n_jobs=n_jobs, return_as="generator")(tasks)
+        except ValueError as error:  # joblib < 1.4: its Dask backend returns lists only
+            if not _ON_CLUSTER or "return_as" not in str(error):
+                raise
+            results = Parallel(n_jobs=n_jobs)(tasks)
     with tqdm(
         total=len(seeds), desc=desc, unit="trial", file=sys.stderr, disable=not progress
     ) as bar:
-        collected = []
-        for result in results:
-            collected.append(result)
+        bar.update(len(seeds) - len(missing))
+        unstored = 0
+        for index, result in zip(missing, results, strict=True):
+            collected[index] = result
+            if folder is not None and not store_trial(folder, keys[index], result):
+                unstored += 1
             bar.update(1)
+    if unstored:
+        warnings.warn(
+            f"{desc}: {unstored} trial results hold objects JSON cannot store; they were "
+            "not checkpointed and will run again.",
+            RuntimeWarning,
+            stacklevel=2,
+        )
     return collected
 
 

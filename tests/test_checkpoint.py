@@ -1,0 +1,185 @@
+"""Resumable experiment runs (``cclearn.experiments._checkpoint``, ``reproduce --checkpoint``)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra import numpy as hnp
+
+from cclearn.experiments import _checkpoint
+from cclearn.experiments._common import run_trials
+
+CALLS: list[int] = []
+
+
+def counted_trial(seed: int, *, scale: float = 1.0) -> dict:
+    """A trial whose every run is recorded (n_jobs=1 runs it in this process)."""
+    CALLS.append(seed)
+    rng = np.random.default_rng(seed)
+    return {
+        "value": float(rng.normal()) * scale,
+        "array": rng.normal(size=(2, 3)),
+        "count": np.int64(seed % 7),
+        "pair": (seed, "s"),
+        "missing": float("nan"),
+    }
+
+
+def opaque_trial(seed: int) -> dict:
+    return {"object": object()}
+
+
+def _same(a, b) -> bool:
+    if type(a) is not type(b):
+        return False
+    if isinstance(a, np.ndarray):
+        return a.dtype == b.dtype and a.shape == b.shape and np.array_equal(a, b, equal_nan=True)
+    if isinstance(a, dict):
+        return a.keys() == b.keys() and all(_same(a[k], b[k]) for k in a)
+    if isinstance(a, (list, tuple)):
+        return len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b, strict=True))
+    if isinstance(a, float) and np.isnan(a):
+        return np.isnan(b)
+    if isinstance(a, np.floating) and np.isnan(a):
+        return bool(np.isnan(b))
+    return a == b
+
+
+arrays = hnp.arrays(
+    dtype=st.sampled_from([np.float64, np.float32, np.int64, np.int32, np.bool_]),
+    shape=hnp.array_shapes(min_dims=0, max_dims=3, max_side=3),
+)
+leaves = st.one_of(
+    st.none(),
+    st.booleans(),
+    st.integers(-(2**70), 2**70),
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.text(max_size=5),
+    arrays,
+    st.floats(width=32).map(np.float32),
+    st.integers(-(2**31), 2**31 - 1).map(np.int64),
+)
+values = st.recursive(
+    leaves,
+    lambda inner: st.one_of(
+        st.lists(inner, max_size=3),
+        st.lists(inner, max_size=3).map(tuple),
+        st.dictionaries(st.text(max_size=4), inner, max_size=3),
+    ),
+    max_leaves=12,
+)
+
+
+@settings(max_examples=200, deadline=None, derandomize=True)
+@given(values)
+def test_codec_round_trips_types_and_bits(value):
+    text = json.dumps(_checkpoint.encode(value), allow_nan=False)
+    assert _same(_checkpoint.decode(json.loads(text)), value)
+
+
+@pytest.mark.parametrize(
+    "value", [object(), {1: 2.0}, np.array(["a"]), {"__cclearn__": 1}, np.complex128(1j)]
+)
+def test_codec_refuses_what_json_cannot_hold(value):
+    with pytest.raises(TypeError):
+        _checkpoint.encode(value)
+
+
+def test_run_trials_resumes_and_reruns_only_what_changed(tmp_path):
+    seeds = [3, 5, 8]
+    CALLS.clear()
+    with _checkpoint.trial_checkpoint(tmp_path):
+        first = run_trials(counted_trial, seeds, n_jobs=1, progress=False, scale=2.0)
+    assert CALLS == seeds and len(list(tmp_path.glob("*.json"))) == 3
+    assert _same(first, run_trials(counted_trial, seeds, n_jobs=1, progress=False, scale=2.0))
+
+    CALLS.clear()
+    with _checkpoint.trial_checkpoint(tmp_path):
+        again = run_trials(counted_trial, seeds, n_jobs=1, progress=False, scale=2.0)
+        assert CALLS == [] and _same(again, first)
+        # a lost file and a file cut short: those two trials run again, in order
+        files = sorted(tmp_path.glob("*.json"))
+        keys = [_checkpoint.trial_key(counted_trial, s, {"scale": 2.0}) for s in seeds]
+        (tmp_path / f"{keys[0]}.json").unlink()
+        (tmp_path / f"{keys[2]}.json").write_text('{"key": "', encoding="utf-8")
+        resumed = run_trials(counted_trial, seeds, n_jobs=1, progress=False, scale=2.0)
+        assert CALLS == [3, 8] and _same(resumed, first)
+        assert len(files) == 3
+        # other arguments are other trials
+        CALLS.clear()
+        run_trials(counted_trial, seeds, n_jobs=1, progress=False, scale=3.0)
+        assert CALLS == seeds
+    # outside the block nothing is read or written
+    CALLS.clear()
+    run_trials(counted_trial, seeds, n_jobs=1, progress=False, scale=2.0)
+    assert CALLS == seeds
+
+
+def test_changed_code_runs_every_trial_again(tmp_path, monkeypatch):
+    with _checkpoint.trial_checkpoint(tmp_path):
+        run_trials(counted_trial, [1, 2], n_jobs=1, progress=False)
+        CALLS.clear()
+        monkeypatch.setattr(_checkpoint, "code_fingerprint", lambda: "edited")
+        run_trials(counted_trial, [1, 2], n_jobs=1, progress=False)
+    assert CALLS == [1, 2]
+
+
+def test_fingerprint_covers_the_package_sources():
+    fingerprint = _checkpoint.code_fingerprint()
+    assert len(fingerprint) == 64 and fingerprint == _checkpoint.code_fingerprint()
+
+
+def test_unstorable_results_warn_and_still_come_back(tmp_path):
+    with _checkpoint.trial_checkpoint(tmp_path), pytest.warns(RuntimeWarning, match="JSON"):
+        results = run_trials(opaque_trial, [1, 2], n_jobs=1, progress=False)
+    assert len(results) == 2 and not list(tmp_path.glob("*.json"))
+
+
+def test_checkpoint_on_a_file_is_refused(tmp_path):
+    target = tmp_path / "file"
+    target.write_text("x", encoding="utf-8")
+    with pytest.raises(ValueError, match="is a file"):
+        with _checkpoint.trial_checkpoint(target):
+            pass
+
+
+def cclearn(*args) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "cclearn.cli", *map(str, args)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+
+
+def test_reproduce_checkpoint_resumes_with_the_same_numbers(tmp_path):
+    args = ["reproduce", "rank", "--trials", "2", "--jobs", "1", "--checkpoint"]
+    store = tmp_path / "trials"
+    first = cclearn(*args, store, "--out", tmp_path / "a")
+    assert first.returncode == 0, first.stderr
+    saved = sorted(store.glob("*.json"))
+    assert len(saved) == 2
+    stamps = [path.stat().st_mtime_ns for path in saved]
+    second = cclearn(*args, store, "--out", tmp_path / "b")
+    assert second.returncode == 0, second.stderr
+    assert [path.stat().st_mtime_ns for path in sorted(store.glob("*.json"))] == stamps
+    a = json.loads((tmp_path / "a" / "rank.json").read_text(encoding="utf-8"))
+    b = json.loads((tmp_path / "b" / "rank.json").read_text(encoding="utf-8"))
+    a.pop("seconds"), b.pop("seconds")
+    assert a == b
+
+
+def test_reproduce_checkpoint_on_a_file_exits_2(tmp_path):
+    target = tmp_path / "file"
+    target.write_text("x", encoding="utf-8")
+    result = cclearn("reproduce", "rank", "--checkpoint", target, "--out", tmp_path / "out")
+    assert result.returncode == 2, result.stderr
+    lines = result.stderr.strip().splitlines()
+    assert "Traceback" not in result.stderr and len(lines) == 1, result.stderr
+    assert lines[0].startswith("cclearn: error: ") and "file" in lines[0]
