@@ -45,6 +45,7 @@ def make_data(n_samples: int, seed: int, folder: str) -> float:
     seconds = time.perf_counter() - started
     np.save(f"{folder}/X.npy", train.X)
     np.save(f"{folder}/U.npy", train.U)
+    np.save(f"{folder}/ns_energy.npy", np.sum(train.U_ns**2))  # for the energy shares
     np.savez(f"{folder}/test.npz", X=test.X, U=test.U, U_ns=test.U_ns, N=test.N, Pi=test.Pi)
     return seconds
 
@@ -81,6 +82,14 @@ def fit(folder: str, seed: int, task_weight: str = "auto") -> dict:
         "n_constraints": int(model.n_constraints_),
         "nnce": metrics.nnce(test["U_ns"], model.predict_null_space(test["X"]), test["U"]),
         "nppe": metrics.nppe(test["N"], projection, test["Pi"], test["U"]),
+        # step 1's choice of task weight and its inputs (choose_task_weight), the
+        # energies as shares of the true u_ns energy of the training rows
+        "task_weight": float(model.null_space_.task_weight_),
+        "energy_shares": [
+            float(e) / float(np.load(f"{folder}/ns_energy.npy"))
+            for e in model.null_space_.task_weight_energies_
+        ],
+        "costs": [float(c) for c in model.null_space_.task_weight_costs_],
     }
 
 
@@ -125,7 +134,7 @@ def main() -> None:
     rows = []
     print(
         f"{'N':>9s} {'data s':>7s} {'fit s':>8s} {'peak MB':>8s} {'growth MB':>9s} "
-        f"{'S':>2s} {'NNCE':>9s} {'NPPE':>9s}"
+        f"{'S':>2s} {'NNCE':>9s} {'NPPE':>9s} {'τ kept':>7s}  ũ_ns energy share per τ"
     )
 
     def child(*options: str) -> dict:
@@ -152,7 +161,8 @@ def main() -> None:
         print(
             f"{row['n_samples']:9d} {row['data_s']:7.1f} {row['fit_s']:8.1f} "
             f"{row['peak_mb']:8.0f} {row['growth_mb']:9.0f} {row['n_constraints']:2d} "
-            f"{row['nnce']:9.2e} {row['nppe']:9.2e}",
+            f"{row['nnce']:9.2e} {row['nppe']:9.2e} {row['task_weight']:7g}  "
+            + " ".join(f"{share:.3f}" for share in row["energy_shares"]),
             flush=True,
         )
     if args.figure:

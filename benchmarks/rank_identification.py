@@ -4,9 +4,12 @@ A point moving on planes or a sphere (``make_point_on_surface``: a task target d
 trajectory, a smooth null-space policy, 40 steps per trajectory), fitted by
 ``ProjectionLearner`` with both step-2 methods at two data sizes. Prints one row per case:
 the share of seeds with S right and the S found per seed. ``--task-weight`` sets step 1's
-``task_weight`` (a number or "auto"; see :mod:`cclearn._null_space`).
+``task_weight`` (a number or "auto"; see :mod:`cclearn._null_space`); ``--refine rank``
+chooses S by the refinement (``ProjectionLearner(refine="rank")``, iterative step 2 only:
+the closed form is then skipped).
 
     python benchmarks/rank_identification.py [--seeds 5] [--task-weight auto]
+        [--refine auto|rank]
 """
 
 from __future__ import annotations
@@ -37,13 +40,15 @@ def main() -> None:
         "--task-weight", default=0.0, type=lambda text: text if text == "auto" else float(text)
     )
     parser.add_argument("--cases", type=int, nargs="+", help="indices into CASES (default all)")
+    parser.add_argument("--refine", choices=["auto", "rank"], default="auto")
     args = parser.parse_args()
     warnings.simplefilter("ignore")
     print(f"{'surface':8s} {'Q':>2s} {'S':>2s}  {'method':11s} {'traj':>4s}  right  S found    s")
     cases = CASES if args.cases is None else [CASES[i] for i in args.cases]
     for surface, n_action, n_constraints in cases:
         kind = "state_dependent" if surface == "sphere" else "state_independent"
-        for method in ("iterative", "closed_form"):
+        methods = ("iterative",) if args.refine == "rank" else ("iterative", "closed_form")
+        for method in methods:
             for n_trajectories in args.trajectories:
                 started = time.perf_counter()
                 found = []
@@ -60,6 +65,7 @@ def main() -> None:
                         N_BASIS[n_action],
                         method=method,
                         task_weight=args.task_weight,
+                        refine=args.refine,
                         random_state=seed,
                     ).fit(data.X, data.U)
                     found.append(int(model.n_constraints_))

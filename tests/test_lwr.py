@@ -154,5 +154,9 @@ def test_lwr_end_to_end(tmp_path):
     assert entry["nnce"]["mean"] < 0.5 * entry["baseline"]["nnce"]["mean"]
     assert entry["n_constraints"]["lambda"] == [3]
     assert entry["lambda"]["nppe"]["mean"] < 1e-3
+    # cclearn's learn Λ: S and Λ by the refinement, far below the paper's method here
+    assert entry["n_constraints"]["lambda_refined"] == [3]
+    assert entry["lambda_refined"]["nppe"]["mean"] < 1e-5
+    assert entry["nnce_refined"]["mean"] < entry["nnce"]["mean"]
     table = (tmp_path / "lwr.md").read_text()
     assert "learn Λ (true u_ns)" in table and "v_x, v_y, v_z; S = 3" in table

@@ -478,6 +478,11 @@ class NullSpaceComponent(ActionEstimator):
         folds and divided by Σ‖u‖² (0 is perfect).
     task_weight_ : float
         The task weight of the fit kept (``task_weight`` itself unless ``"auto"``).
+    task_weight_costs_, task_weight_energies_ : ndarray of shape (n_weights,)
+        What :func:`choose_task_weight` chose from, per weight tried
+        (``AUTO_TASK_WEIGHTS`` for ``"auto"``, else ``task_weight`` alone): the held-out
+        cost (as ``validation_cost_``) and Σ‖ũ_ns‖² on the training rows of that weight's
+        mean fold model, before any final polish.
     n_iter_ : int
         Levenberg–Marquardt iterations run in the whole fit.
     stop_reason_ : str
@@ -738,6 +743,8 @@ class NullSpaceComponent(ActionEstimator):
         costs = [fit["validation_cost_"] for fit in fits]
         for name, value in fits[choose_task_weight(costs, energies)].items():
             setattr(self, name, value)
+        self.task_weight_costs_ = np.array(costs, dtype=float)
+        self.task_weight_energies_ = np.array(energies, dtype=float)
         self.n_iter_ = sum(fit["n_iter_"] for fit in fits)
         if subsampled:
             self._polish(features, U, spectral)
@@ -889,6 +896,8 @@ class NullSpaceComponent(ActionEstimator):
         arrays[prefix + "fold_costs"] = self.fold_costs_
         arrays[prefix + "folds_kept"] = self.folds_kept_
         arrays[prefix + "selection_costs"] = self.selection_costs_
+        arrays[prefix + "task_weight_costs"] = self.task_weight_costs_
+        arrays[prefix + "task_weight_energies"] = self.task_weight_energies_
         return {
             "basis": basis,
             "candidates": [list(candidate) for candidate in self.candidates_],
@@ -916,5 +925,8 @@ class NullSpaceComponent(ActionEstimator):
         self.fold_costs_ = arrays[prefix + "fold_costs"]
         self.folds_kept_ = arrays[prefix + "folds_kept"].astype(bool)  # saved as float
         self.selection_costs_ = arrays[prefix + "selection_costs"]
+        for name in ("task_weight_costs", "task_weight_energies"):  # absent from older files
+            saved = arrays.get(prefix + name)
+            setattr(self, name + "_", np.full(1, np.nan) if saved is None else saved)
         self.candidates_ = [tuple(candidate) for candidate in meta["candidates"]]
         self.basis_ = basis_from_state(meta["basis"], prefix + "basis/", arrays)

@@ -80,6 +80,7 @@ STOP_REASONS = {
     "max_iter": "the iteration cap was reached before a convergence test passed",
     "gtol": "the gradient became negligible (scipy.optimize.least_squares, in cclearn._refine)",
     "no_descent": "no damped step lowered the cost (a minimum to machine precision)",
+    "no_constraint": "S = 0 was chosen: there is no constraint to refine (cclearn._refine)",
 }
 
 

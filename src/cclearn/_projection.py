@@ -27,10 +27,16 @@ from ._closed_form import ClosedFormConstraint
 from ._constraints import ConstraintModel
 from ._null_space import NullSpaceComponent, _candidates
 from ._persistence import persist_state, restore_state
-from ._refine import REFINABLE_KINDS, refine_with_null_space
+from ._refine import REFINABLE_KINDS, refine_rank, refine_with_null_space
 from ._validation import check_actions, check_choice, check_matrix, check_same_rows, make_rng
 
-__all__ = ["METHODS", "NULL_SPACE_ARGUMENTS", "CONSTRAINT_ARGUMENTS", "ProjectionLearner"]
+__all__ = [
+    "METHODS",
+    "NULL_SPACE_ARGUMENTS",
+    "CONSTRAINT_ARGUMENTS",
+    "REFINE_CHOICES",
+    "ProjectionLearner",
+]
 
 # the steps of a fit, as INFO records: silent unless a caller adds a handler (the CLI's
 # progress lines, cclearn.cli._progress)
@@ -38,6 +44,8 @@ _log = logging.getLogger(__name__)
 
 #: Step-2 estimators: the paper's Levenberg–Marquardt fit or the closed form.
 METHODS = ("iterative", "closed_form")
+#: Values of ``refine``.
+REFINE_CHOICES = ("auto", True, False, "rank")
 _STEP2_CLASSES = (ConstraintModel, ClosedFormConstraint)
 _STEP_EXAMPLES = {"null_space": "NullSpaceComponent()", "constraint": "ConstraintModel()"}
 
@@ -94,12 +102,18 @@ class ProjectionLearner(ActionEstimator):
         Step 2: the paper's :class:`ConstraintModel` (Algorithm 1, Levenberg–Marquardt) or
         :class:`~cclearn._closed_form.ClosedFormConstraint` (eigen-decompositions).
 
-    refine : {"auto", True, False}, default="auto"
+    refine : {"auto", True, False, "rank"}, default="auto"
         After step 2, refine the constraint with the observations themselves
         (:mod:`cclearn._refine`): Ñ u must be a smooth function of x, which holds exactly
         for the true Ñ. Then ũ_ns is re-estimated as the smooth fit of Ñ u. Supported for
         the iterative step 2 (every kind); ``"auto"`` refines there and skips the closed
-        form, ``True`` raises for it.
+        form, ``True`` raises for it. ``"rank"`` refines as ``True`` and also chooses S
+        by the refinement (:func:`cclearn._refine.refine_rank`): step 2 is fitted again
+        with every vector, and its first 1, 2, … are refined while each further one
+        takes out of Ñ u motion that is not a smooth function of x (``RANK_SHARE``). It
+        does not rest on step 1's ũ_ns, which shrinks where two or more directions are
+        free (on the 7-joint arm it gets S right where eq. (9) does not, see
+        ``docs/guides/arms.md``); with ``n_constraints`` given it is ``True``.
     null_space : NullSpaceComponent or None, default=None
         Step 1 as an unfitted estimator, whose every parameter is then reachable as
         ``null_space__<name>``; None builds it from ``n_basis``, ``linear_features``,
@@ -139,7 +153,10 @@ class ProjectionLearner(ActionEstimator):
         :mod:`cclearn._refine`), ``n_evaluations``, ``reason``, ``basis`` (n_basis,
         width_scale of the smooth functions used) and ``basis_costs`` (the held-out cost
         of each of step 1's candidates, in the order of ``null_space_.candidates_``, or
-        None without a basis search); None when not refined.
+        None without a basis search); with ``refine="rank"`` also ``rank_costs`` and
+        ``rank_energies`` (the refined unexplained share E and Σ‖Ñ u‖² / Σ‖u‖² with 0,
+        1, … rows, as tried) and
+        ``step2_n_constraints`` (the S of step 2's own rule); None when not refined.
     constraint_ : ConstraintModel or ClosedFormConstraint
         Fitted step 2.
     n_constraints_ : int
@@ -373,9 +390,13 @@ class ProjectionLearner(ActionEstimator):
                 f"method={method!r}, kind={kind!r}."
             )
         _log.info("refinement of the constraint with the training data")
-        result = refine_with_null_space(
-            self.constraint_, self.null_space_, X, U, random_state=self.random_state
-        )
+        step2_n_constraints = int(self.constraint_.n_constraints_)
+        if self.refine == "rank" and self.constraint_.n_constraints is None:
+            result = self._refine_rank(X, U)
+        else:
+            result = refine_with_null_space(
+                self.constraint_, self.null_space_, X, U, random_state=self.random_state
+            )
         self.refinement_ = None  # no constraint: Ñ = I, nothing to refine
         if result is not None:
             self.refinement_ = {
@@ -390,18 +411,39 @@ class ProjectionLearner(ActionEstimator):
                     None if result.basis_costs is None else result.basis_costs.tolist()
                 ),
             }
+            if result.rank_costs is not None:
+                self.refinement_["rank_costs"] = result.rank_costs.tolist()
+                self.refinement_["rank_energies"] = result.rank_energies.tolist()
+                self.refinement_["step2_n_constraints"] = step2_n_constraints
         self._set_iterations()
         return self
 
+    def _refine_rank(self, X, U):
+        """``refine="rank"``: step 2 with every vector, S chosen by the refinement."""
+        step2 = self.constraint_
+        most = min(int(step2.n_task_), int(step2.n_action_))
+        full = step2
+        if step2.n_constraints_ < most:
+            U_ts, U_ns = self.null_space_.decompose(X, U)
+            _log.info("step 2 again with all %d vectors, for the choice of S", most)
+            full = clone(step2).set_params(n_constraints=most).fit(X, U_ns, U_ts)
+        constraint, result = refine_rank(
+            full, self.null_space_, X, U, random_state=self.random_state, basis_from=step2
+        )
+        constraint.identifiability_ = step2.identifiability_
+        self.constraint_ = constraint
+        self.n_constraints_ = int(constraint.n_constraints_)
+        return result
+
     def _refines(self, constraint: ActionEstimator) -> bool:
         """Whether fit refines, for the (unfitted) step 2 ``constraint``."""
-        if self.refine not in ("auto", True, False):
-            raise ValueError(f"refine must be 'auto', True or False; got {self.refine!r}.")
+        if not any(self.refine is choice or self.refine == choice for choice in REFINE_CHOICES):
+            raise ValueError(f"refine must be 'auto', True, False or 'rank'; got {self.refine!r}.")
         method, kind = _method_of(constraint), constraint.kind
         supported = method == "iterative" and kind in REFINABLE_KINDS
-        if self.refine is True and not supported:
+        if (self.refine is True or self.refine == "rank") and not supported:
             raise ValueError(
-                "refine=True needs method='iterative' and kind in "
+                f"refine={self.refine!r} needs method='iterative' and kind in "
                 f"{REFINABLE_KINDS}; got method={method!r}, kind={kind!r}. "
                 "Use refine='auto' to refine only where supported."
             )

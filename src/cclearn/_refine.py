@@ -43,6 +43,7 @@ finite-difference derivatives.
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 
 import numpy as np
@@ -63,10 +64,14 @@ from ._optimize import (
 from ._validation import make_rng
 
 __all__ = [
+    "RANK_SHARE",
+    "RANK_TOL",
     "REFINABLE_KINDS",
     "REFINE_SAMPLES",
     "Refinement",
+    "first_rows",
     "refine_constraint",
+    "refine_rank",
     "held_out_error",
     "refine_with_null_space",
     "smooth_basis_costs",
@@ -78,6 +83,15 @@ REFINABLE_KINDS = ("state_independent", "state_dependent", "selection")
 _MAX_NFEV = 100
 _MAX_ITER = 20
 _GRAM_RIDGE = 1e-10
+#: :func:`refine_rank` keeps a further constraint row only if the motion it takes out of
+#: Ñ u is at least this share not smooth: E falls by more than this times Σ‖Ñ u‖².
+#: Measured (refined rows; points on planes in R³ to R⁷, the 7-joint arm): a true row's
+#: motion was 0.13–0.88 not smooth (0.13: 800 samples of the arm), a row too many's at
+#: most 0.01.
+RANK_SHARE = 0.05
+#: ... and only if it lowers E by more than this share of E(0), the part of u itself that
+#: is not a smooth function of x (rows that take out almost nothing are not weighed).
+RANK_TOL = 1e-3
 #: The refinement uses at most this many (randomly chosen) training rows: its Jacobian is
 #: held whole, (rows × n_action) × (parameters).
 REFINE_SAMPLES = 20_000
@@ -112,6 +126,11 @@ class Refinement:
         None when there was no choice (set by :func:`refine_with_null_space`).
     basis : int or None
         The index of the candidate whose basis gave Z (None: step 1's fitted basis).
+    rank_costs : ndarray of shape (n_tried + 1,) or None
+        E with 0, 1, … rows, each refined, as :func:`refine_rank` tried them (the last
+        one the row it rejected, unless it ran out of rows); None when S was not chosen.
+    rank_energies : ndarray of shape (n_tried + 1,) or None
+        Σ‖Ñ u‖² / Σ‖u‖² of the same fits.
     """
 
     cost_before: float
@@ -121,6 +140,8 @@ class Refinement:
     coefficients: NDArray[np.float64]
     basis_costs: NDArray[np.float64] | None = None
     basis: int | None = None
+    rank_costs: NDArray[np.float64] | None = None
+    rank_energies: NDArray[np.float64] | None = None
 
 
 def _angle_problem(constraint, X, U, smooth):
@@ -383,3 +404,113 @@ def refine_with_null_space(
             null_space._adopt_candidate(choice)
         null_space.weights_ = spectral.to_weights(result.coefficients)
     return result
+
+
+def first_rows(constraint, n_rows: int):
+    """A copy of the fitted ``constraint`` with only its first ``n_rows`` vectors.
+
+    Algorithm 1 fits the vectors one at a time, each given those before it, so the first
+    ``n_rows`` are the fit it would have returned had it stopped there.
+    """
+    if not 0 <= n_rows <= constraint.n_constraints_:
+        raise ValueError(f"n_rows must be from 0 to {constraint.n_constraints_}; got {n_rows!r}.")
+    part = copy.deepcopy(constraint)
+    part.weights_ = constraint.weights_[:n_rows].copy()
+    part.frames_ = constraint.frames_[:n_rows].copy()
+    part.n_constraints_ = n_rows
+    if constraint.kind == "selection":
+        part.selection_ = constraint.selection_[:n_rows].copy()
+    return part
+
+
+def refine_rank(
+    full,
+    null_space,
+    X,
+    U,
+    *,
+    share: float = RANK_SHARE,
+    tol: float = RANK_TOL,
+    random_state=None,
+    basis_from=None,
+    update_null_space: bool = True,
+):
+    """Choose S with the refinement's criterion (beyond the paper; see the module notes).
+
+    For S = 1, 2, … the first S vectors of ``full`` are refined (:func:`refine_constraint`)
+    and give E(S), the share of Σ‖u‖² in Ñ u that no smooth function of x explains, and
+    P(S) = Σ‖Ñ u‖² / Σ‖u‖². The S-th row is kept if the motion it takes out of Ñ u is not
+    smooth: E(S − 1) − E(S) > ``share`` × (P(S − 1) − P(S)), and more than ``tol`` × E(0);
+    the first row that fails ends the search. Why this identifies S where eq. (9) on step
+    1's ũ_ns does not: a missing constraint row leaves its task motion, which varies
+    between demonstrations and so is not a function of x, in Ñ u; a row too many takes
+    out null-space motion only (N_S+1 A⁺ = 0, so N_S+1 u = N_S+1 π), which is smooth,
+    and lowers E by no more than the basis misfit of that motion. Neither depends on
+    ũ_ns: where step 1 shrinks ũ_ns (two or more free directions), eq. (9) takes the
+    motion it missed for a constraint, E does not.
+
+    Parameters
+    ----------
+    full : ConstraintModel
+        Fitted with as many vectors as S may need (``n_constraints`` at its maximum), of a
+        kind in :data:`REFINABLE_KINDS`. Not modified.
+    null_space : NullSpaceComponent
+        Fitted step 1: its basis gives the smooth functions.
+    X : ndarray of shape (n_samples, n_state)
+    U : ndarray of shape (n_samples, n_action)
+        Validated training data.
+    share : float, default=RANK_SHARE
+    tol : float, default=RANK_TOL
+    random_state : int, RandomState instance or None
+        Draws the subset, when there are more rows than :data:`REFINE_SAMPLES`.
+    basis_from : ConstraintModel or None
+        When step 1 searched several bases, the fit whose Ñ chooses among them (as in
+        :func:`refine_with_null_space`); None keeps step 1's basis.
+    update_null_space : bool, default=True
+        Replace ``null_space.weights_`` by the refined ũ_ns of the S chosen.
+
+    Returns
+    -------
+    constraint : ConstraintModel
+        The first S vectors of ``full``, refined.
+    refinement : Refinement
+        Of that fit, with ``rank_costs`` and ``rank_energies``; for S = 0,
+        ``cost_before`` = ``cost_after`` = E(0).
+    """
+    for name, value in (("share", share), ("tol", tol)):
+        if isinstance(value, bool) or not isinstance(value, (int, float, np.floating)):
+            raise ValueError(f"{name} must be a finite number >= 0; got {value!r}.")
+        if not (np.isfinite(value) and value >= 0):
+            raise ValueError(f"{name} must be a finite number >= 0; got {value!r}.")
+    if len(X) > REFINE_SAMPLES:
+        rows = np.sort(make_rng(random_state).choice(len(X), REFINE_SAMPLES, replace=False))
+        X, U = X[rows], U[rows]
+    with single_threaded_blas():
+        costs, choice = None, None
+        if basis_from is not None and null_space._candidate_count() > 1:
+            costs = smooth_basis_costs(basis_from, null_space, X, U)
+            choice = _choose_basis(null_space, costs)
+        spectral, k = null_space._smooth_coordinates(X, choice)
+        smooth = spectral.left[:, :k]
+        total = max(float(np.sum(U**2)), 1e-300)
+        unexplained = float(np.sum((U - smooth @ (smooth.T @ U)) ** 2)) / total
+        kept = first_rows(full, 0)
+        result = Refinement(unexplained, unexplained, 0, "no_constraint", (smooth.T @ U).T)
+        rank_costs, rank_energies = [unexplained], [1.0]
+        for n_rows in range(1, full.n_constraints_ + 1):
+            part = first_rows(full, n_rows)
+            trial = refine_constraint(part, X, U, smooth)
+            energy = float(np.sum(_projected_actions(part, X, U) ** 2)) / total
+            rank_costs.append(trial.cost_after)
+            rank_energies.append(energy)
+            fall = rank_costs[-2] - rank_costs[-1]
+            if fall <= share * (rank_energies[-2] - energy) or fall <= tol * unexplained:
+                break
+            kept, result = part, trial
+    result.basis_costs, result.basis = costs, choice
+    result.rank_costs, result.rank_energies = np.array(rank_costs), np.array(rank_energies)
+    if update_null_space:
+        if choice is not None:
+            null_space._adopt_candidate(choice)
+        null_space.weights_ = spectral.to_weights(result.coefficients)
+    return kept, result

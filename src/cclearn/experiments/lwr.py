@@ -8,12 +8,17 @@ trajectories of 50 steps, 100 basis functions. "Learn α" is a
 again as a ``"selection"`` :class:`~cclearn.ConstraintModel` Ã(q) = Λ J(q) with the arm's
 6-row Jacobian, seeded with α's step-2 seed. A third, diagnostic fit, "learn Λ (true
 u_ns)", runs the same step 2 on the simulator's u_ns and u_ts: it tells the errors of
-step 1 from those of step 2. No refinement (:mod:`cclearn._refine`) is run: it keeps S
-as step 2 found it.
+step 1 from those of step 2. These three are the paper's method, without cclearn's
+refinement.
+
+"Learn Λ, refined" is what ``ProjectionLearner("selection", refine="rank")`` does, on the
+same step 1: step 2 with all six rows, then S and Λ chosen by the refinement
+(:func:`cclearn._refine.refine_rank`), which asks Ñ u, not step 1's ũ_ns, to be smooth.
 """
 
 from __future__ import annotations
 
+import copy
 import os
 import time
 from collections.abc import Sequence
@@ -24,6 +29,7 @@ import numpy as np
 from .. import metrics
 from .._constraints import ConstraintModel
 from .._projection import ProjectionLearner
+from .._refine import refine_rank
 from ..kinematics import iiwa14, panda
 from ..systems.seven_dof import SEVEN_DOF_CONSTRAINTS, make_seven_dof
 from ._common import (
@@ -50,6 +56,7 @@ CONSTRAINTS = tuple(SEVEN_DOF_CONSTRAINTS)
 ARMS = {"iiwa14": iiwa14, "panda": panda}
 #: Method keys and their labels in the tables.
 METHODS = {
+    "lambda_refined": "learn Λ, refined (cclearn)",
     "alpha": "learn α",
     "lambda": "learn Λ",
     "lambda_tol": "learn Λ (tol 1e-2)",
@@ -65,7 +72,8 @@ LAMBDA_TOL = 3e-3
 #: (:func:`cclearn._null_space.choose_task_weight`; measured with
 #: ``benchmarks/auto_task_weight.py``).
 TASK_WEIGHT = "auto"
-#: The goal of the issue: S right in this share of trials, learn-Λ NPPE below this value.
+#: The goal of the issue: S right in this share of trials, learn-Λ NPPE below this value
+#: (checked on cclearn's learn Λ, ``"lambda_refined"``, and on the paper's, ``"lambda"``).
 GOAL = {"s_right": 0.98, "nppe": 1e-3}
 
 
@@ -130,6 +138,14 @@ def lwr_trial(
         "lambda": ConstraintModel(**selection, tol=LAMBDA_TOL).fit(train.X, U_ns, U_ts),
     }
     ended = time.perf_counter()
+    # cclearn's learn Λ: all six rows, then S and Λ by the refinement, on step 1's basis
+    full = ConstraintModel(**selection, n_constraints=6, tol=LAMBDA_TOL)
+    full.fit(train.X, U_ns, U_ts)
+    step1 = copy.deepcopy(alpha.null_space_)
+    models["lambda_refined"], _ = refine_rank(
+        full, step1, train.X, train.U, random_state=model_seed
+    )
+    refined = time.perf_counter()
     models["lambda_tol"] = ConstraintModel(**selection).fit(train.X, U_ns, U_ts)
     models["lambda_true"] = ConstraintModel(**selection, tol=LAMBDA_TOL).fit(
         train.X, train.U_ns, train.U_ts
@@ -137,6 +153,8 @@ def lwr_trial(
     predicted = alpha.predict_null_space(test.X)
     result: dict[str, Any] = {
         "nnce": metrics.nnce(test.U_ns, predicted, test.U),
+        # ũ_ns after the refinement: the smooth fit of Ñ u
+        "nnce_refined": metrics.nnce(test.U_ns, step1.predict(test.X), test.U),
         # the error relative to u_ns itself: NNCE divides by the variance of u, of which
         # u_ns is a small share on these data
         "ns_error": float(np.sum((predicted - test.U_ns) ** 2) / np.sum(test.U_ns**2)),
@@ -145,7 +163,11 @@ def lwr_trial(
             "nnce": metrics.nnce(test.U_ns, np.zeros_like(test.U_ns), test.U),
             "nppe": metrics.nppe(test.N, np.zeros_like(test.N), test.Pi, test.U),
         },
-        "seconds": {"alpha": middle - started, "lambda": ended - middle},
+        "seconds": {
+            "alpha": middle - started,
+            "lambda": ended - middle,
+            "lambda_refined": (ended - middle) + (refined - ended),
+        },
         "task_weight": float(alpha.null_space_.task_weight_),
     }
     for method, model in models.items():
@@ -230,10 +252,12 @@ def _summarise_constraint(results: list[dict[str, Any]], true_s: int) -> dict[st
     entry: dict[str, Any] = {
         "true_n_constraints": true_s,
         "nnce": summarise(r["nnce"] for r in results),
+        "nnce_refined": summarise(r["nnce_refined"] for r in results),
         "ns_error": summarise(r["ns_error"] for r in results),
         "baseline": {m: summarise(r["baseline"][m] for r in results) for m in ("nnce", "nppe")},
         "seconds": {
-            part: summarise(r["seconds"][part] for r in results) for part in ("alpha", "lambda")
+            part: summarise(r["seconds"][part] for r in results)
+            for part in ("alpha", "lambda", "lambda_refined")
         },
         "n_constraints": {
             method: [r[method]["n_constraints"] for r in results] for method in METHODS
@@ -241,6 +265,7 @@ def _summarise_constraint(results: list[dict[str, Any]], true_s: int) -> dict[st
         "task_weights": [r["task_weight"] for r in results],
         "per_trial": {
             "nnce": [r["nnce"] for r in results],
+            "nnce_refined": [r["nnce_refined"] for r in results],
             "ns_error": [r["ns_error"] for r in results],
             "baseline": {m: [r["baseline"][m] for r in results] for m in ("nnce", "nppe")},
             **{
@@ -258,9 +283,9 @@ def _summarise_constraint(results: list[dict[str, Any]], true_s: int) -> dict[st
     return entry
 
 
-def _distance_to_goal(entry: dict[str, Any]) -> str:
-    """How far learn Λ is from :data:`GOAL`, in words."""
-    lam = entry["lambda"]
+def _distance_to_goal(entry: dict[str, Any], method: str = "lambda") -> str:
+    """How far ``method`` (a learn-Λ key of :data:`METHODS`) is from :data:`GOAL`."""
+    lam = entry[method]
     parts = []
     if lam["s_right"] < GOAL["s_right"]:
         parts.append(f"S right {lam['s_right']:.0%} < {GOAL['s_right']:.0%}")
@@ -287,7 +312,7 @@ def format_markdown(summary: dict[str, Any], constraints: Sequence[str]) -> str:
         "NPOE",
         "NPOE median",
         "fit s",
-        "goal (learn Λ)",
+        "goal",
     ]
     names = ("v_x", "v_y", "v_z", "ω_x", "ω_y", "ω_z")
     table_rows = []
@@ -295,7 +320,13 @@ def format_markdown(summary: dict[str, Any], constraints: Sequence[str]) -> str:
         entry = summary[constraint]
         for k, (method, label) in enumerate(METHODS.items()):
             found = entry["n_constraints"][method]
-            seconds = {"alpha": "alpha", "lambda": "lambda"}.get(method)
+            seconds = method if method in entry["seconds"] else None
+            # step 1's NNCE on learn α's row; the refined ũ_ns (the smooth fit of Ñ u) on
+            # cclearn's
+            nnce = {"alpha": "nnce", "lambda_refined": "nnce_refined"}.get(method)
+            goal = (
+                _distance_to_goal(entry, method) if method in ("lambda", "lambda_refined") else ""
+            )
             table_rows.append(
                 [
                     f"{constraint} ({', '.join(names[r] for r in entry['rows'])}; "
@@ -305,8 +336,8 @@ def format_markdown(summary: dict[str, Any], constraints: Sequence[str]) -> str:
                     label,
                     f"{entry[method]['s_right']:.0%}",
                     ", ".join(f"{s}: {found.count(s)}×" for s in sorted(set(found))),
-                    f"{format_value(entry['nnce'])} (median {format_median(entry['nnce'])})"
-                    if k == 0
+                    f"{format_value(entry[nnce])} (median {format_median(entry[nnce])})"
+                    if nnce and nnce in entry
                     else "",
                     format_median(entry["ns_error"]) if k == 0 else "",
                     format_value(entry[method]["nppe"]),
@@ -315,7 +346,7 @@ def format_markdown(summary: dict[str, Any], constraints: Sequence[str]) -> str:
                     format_value(entry[method]["npoe"]),
                     format_median(entry[method]["npoe"]),
                     f"{entry['seconds'][seconds]['median']:.1f}" if seconds else "",
-                    _distance_to_goal(entry) if k == 0 else "",
+                    goal,
                 ]
             )
     return (
@@ -324,16 +355,22 @@ def format_markdown(summary: dict[str, Any], constraints: Sequence[str]) -> str:
         f"{summary['n_steps']} steps, {summary['n_basis']} basis functions)\n\n"
         + markdown_table(header, table_rows)
         + "\nErrors are raw, mean ± s.d. over trials on the test set, with the median and the "
-        f"share of failed trials (error above {FAILURE_FACTOR:g}× the median). NNCE is step "
-        "1's; learn Λ shares it. ũ_ns error: median of Σ‖ũ_ns − u_ns‖² / Σ‖u_ns‖², step 1's "
-        "error relative to the null-space motion itself. NPPE of Ñ = 0: the median NPPE of "
+        f"share of failed trials (error above {FAILURE_FACTOR:g}× the median). *learn Λ, "
+        "refined (cclearn)*: ProjectionLearner('selection', refine='rank') on the same step "
+        "1, S and Λ chosen by the refinement (Ñ u smooth); its NNCE is of the refined ũ_ns "
+        "(the smooth fit of Ñ u). The other rows are the paper's method; the NNCE on learn "
+        "α's row is step 1's, which all of them share. ũ_ns error: median of "
+        "Σ‖ũ_ns − u_ns‖² / Σ‖u_ns‖², step 1's error relative to the null-space motion "
+        "itself. NPPE of Ñ = 0: the median NPPE of "
         "predicting no null space at all (as NNCE of ũ_ns = 0, the share of u_ns in the "
         "variance of u), the level below which a fit has learnt something. learn Λ uses tol "
         f"{LAMBDA_TOL:g}; *learn Λ (tol 1e-2)* is the same fit with the library's default "
         "tol. *learn Λ (true u_ns)* is learn Λ's step 2 on the "
         "simulator's u_ns and u_ts, a diagnostic of step 2 alone. fit s: median seconds of "
-        "the fit (learn α: both steps; learn Λ: its step 2). Goal: S right in at least "
-        f"{GOAL['s_right']:.0%} of trials and learn-Λ NPPE below {GOAL['nppe']:g}. "
+        "the fit (learn α: both steps; learn Λ: its step 2; refined: step 2, step 2 with "
+        "six rows and the refinement). Goal: S right in at least "
+        f"{GOAL['s_right']:.0%} of trials and learn-Λ NPPE below {GOAL['nppe']:g} (for "
+        "cclearn's and the paper's learn Λ). "
         f"Step 1 with task_weight={summary.get('task_weight', 0.0)!r}: "
         + _task_weights_kept(summary, constraints)
         + f". Run time {summary['seconds']:.1f} s.\n"

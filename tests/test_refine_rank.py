@@ -1,0 +1,102 @@
+"""S chosen by the refinement (``refine="rank"``, ``cclearn._refine.refine_rank``)."""
+
+import copy
+import warnings
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from cclearn import ConstraintModel, NullSpaceComponent, ProjectionLearner, metrics
+from cclearn._refine import first_rows, refine_rank
+from cclearn.kinematics import iiwa14
+from cclearn.systems import make_point_on_surface, make_seven_dof
+
+
+def _planes(n_action, n_constraints, seed, n_trajectories=30):
+    data = make_point_on_surface(
+        n_trajectories, n_action, "plane", n_constraints=n_constraints, random_state=seed
+    )
+    step1 = NullSpaceComponent(16, random_state=seed).fit(data.X, data.U)
+    U_ts, U_ns = step1.decompose(data.X, data.U)
+    return data, step1, U_ns, U_ts
+
+
+def test_first_rows_is_the_fit_that_stopped_there():
+    data, _, U_ns, U_ts = _planes(4, 2, 0)
+    full = ConstraintModel("state_independent", n_constraints=3, random_state=0)
+    full.fit(data.X, U_ns, U_ts)
+    for n_rows in (1, 2):
+        alone = ConstraintModel("state_independent", n_constraints=n_rows, random_state=0)
+        alone.fit(data.X, U_ns, U_ts)
+        part = first_rows(full, n_rows)
+        assert part.n_constraints_ == n_rows and full.n_constraints_ == 3
+        assert_allclose(part.predict_projection(data.X), alone.predict_projection(data.X))
+    assert first_rows(full, 0).predict_projection(data.X[:2]) == pytest.approx(
+        np.broadcast_to(np.eye(4), (2, 4, 4))
+    )
+    with pytest.raises(ValueError, match="n_rows must be from 0 to 3"):
+        first_rows(full, 4)
+
+
+@pytest.mark.parametrize("n_action, n_constraints", [(3, 1), (4, 2), (5, 3)])
+def test_rank_by_refinement_on_planes(n_action, n_constraints):
+    for seed in range(2):
+        data, step1, U_ns, U_ts = _planes(n_action, n_constraints, seed)
+        full = ConstraintModel("state_independent", n_constraints=n_action, random_state=seed)
+        full.fit(data.X, U_ns, U_ts)
+        before = copy.deepcopy(full.weights_)
+        model, result = refine_rank(full, step1, data.X, data.U, update_null_space=False)
+        assert model.n_constraints_ == n_constraints, result.rank_costs
+        assert np.array_equal(full.weights_, before)  # the full fit is not modified
+        # the motion each kept row took out of Ñ u was mostly not smooth (task motion),
+        # that of the row rejected next almost all smooth (null-space motion)
+        falls = -np.diff(result.rank_costs) / -np.diff(result.rank_energies)
+        assert len(falls) == n_constraints + 1
+        assert np.all(falls[:-1] > 0.2) and falls[-1] < 0.02
+        # a rule that keeps nothing gives S = 0 (the test can fail)
+        empty, _ = refine_rank(full, step1, data.X, data.U, share=1.0, update_null_space=False)
+        assert empty.n_constraints_ == 0
+
+
+def test_rank_by_refinement_where_step_2_overcounts():
+    """7-joint arm, position and two tilt rows (S = 5): two free directions carrying 2 % of
+    the motion, which step 1 mostly misses; eq. (9) then takes a sixth row, E does not."""
+    arm = iiwa14()
+    train = make_seven_dof("position_tilt", 20, 40, arm=arm, random_state=5)
+    test = make_seven_dof("position_tilt", 20, 40, arm=arm, random_state=6)
+    options = dict(kind="selection", n_basis=60, jacobian=arm.jacobian_function(), tol=3e-3)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        plain = ProjectionLearner(**options, refine=True, random_state=0).fit(train.X, train.U)
+        ranked = ProjectionLearner(**options, refine="rank", random_state=0)
+        ranked.fit(train.X, train.U)
+    assert plain.n_constraints_ == 6 and ranked.n_constraints_ == 5  # measured
+    assert ranked.refinement_["step2_n_constraints"] == plain.n_constraints_
+    nppe = metrics.nppe(test.N, ranked.predict_projection(test.X), test.Pi, test.U)
+    plain_nppe = metrics.nppe(test.N, plain.predict_projection(test.X), test.Pi, test.U)
+    assert nppe < 1e-3 and nppe < plain_nppe
+    assert len(ranked.refinement_["rank_costs"]) == 7  # 0 … 5 kept, 6 rejected
+
+
+def test_refine_rank_with_fixed_rank_is_refine_true():
+    data = make_point_on_surface(20, 3, "plane", random_state=1)
+    options = dict(kind="state_independent", n_basis=16, n_constraints=1, random_state=0)
+    one = ProjectionLearner(**options, refine=True).fit(data.X, data.U)
+    two = ProjectionLearner(**options, refine="rank").fit(data.X, data.U)
+    assert_allclose(one.predict_projection(data.X), two.predict_projection(data.X))
+    assert "rank_costs" not in two.refinement_
+
+
+def test_refine_rank_is_checked():
+    data = make_point_on_surface(10, 3, "plane", random_state=1)
+    with pytest.raises(ValueError, match="refine='rank' needs"):
+        ProjectionLearner("state_independent", 8, method="closed_form", refine="rank").fit(
+            data.X, data.U
+        )
+    data2, step1, U_ns, U_ts = _planes(3, 1, 0)
+    full = ConstraintModel("state_independent", n_constraints=3).fit(data2.X, U_ns, U_ts)
+    with pytest.raises(ValueError, match="tol must be"):
+        refine_rank(full, step1, data2.X, data2.U, tol=-1.0)
+    with pytest.raises(ValueError, match="share must be"):
+        refine_rank(full, step1, data2.X, data2.U, share="high")
