@@ -10,10 +10,12 @@ memory (MB) and its growth over the process after imports and loading, S found a
 test NNCE and NPPE; with ``--figure``, time and memory against N on log-log axes, with a
 line of slope 1 for reference. ``--task-weight`` sets step 1's ``task_weight`` (a number or
 "auto"; "auto", as in ``cclearn reproduce lwr``, if not given: with the library default 0
-step 1 collapses to ũ_ns ≈ 0 on these data, ``benchmarks/large_n_step1.py``).
+step 1 collapses to ũ_ns ≈ 0 on these data, ``benchmarks/large_n_step1.py``). ``--refine``
+sets ``ProjectionLearner(refine=...)``: "rank" (the default, cclearn's learn Λ in
+``cclearn reproduce lwr``) chooses S and Λ by the refinement; "auto" refines at step 2's S.
 
     python benchmarks/million_samples.py [--sizes 1000 10000 100000 1000000] [--figure PATH]
-        [--task-weight auto|τ]
+        [--task-weight auto|τ] [--refine rank|auto]
 """
 
 from __future__ import annotations
@@ -50,7 +52,7 @@ def make_data(n_samples: int, seed: int, folder: str) -> float:
     return seconds
 
 
-def fit(folder: str, seed: int, task_weight: str = "auto") -> dict:
+def fit(folder: str, seed: int, task_weight: str = "auto", refine: str = "rank") -> dict:
     """Load the data of ``folder``, fit, score: time and memory of this process."""
     import numpy as np
     from threadpoolctl import threadpool_limits
@@ -67,6 +69,7 @@ def fit(folder: str, seed: int, task_weight: str = "auto") -> dict:
         n_basis=100,
         jacobian=arm.jacobian_function(),
         task_weight=task_weight if task_weight == "auto" else float(task_weight),
+        refine=refine,
         random_state=seed,
     )
     started = time.perf_counter()
@@ -124,12 +127,13 @@ def main() -> None:
     parser.add_argument("--data", nargs=2, help=argparse.SUPPRESS)  # N FOLDER
     parser.add_argument("--fit", help=argparse.SUPPRESS)  # FOLDER
     parser.add_argument("--task-weight", default="auto")
+    parser.add_argument("--refine", choices=["auto", "rank"], default="rank")
     args = parser.parse_args()
     if args.data is not None:
         print(json.dumps({"data_s": make_data(int(args.data[0]), args.seed, args.data[1])}))
         return
     if args.fit is not None:
-        print(json.dumps(fit(args.fit, args.seed, args.task_weight)))
+        print(json.dumps(fit(args.fit, args.seed, args.task_weight, args.refine)))
         return
     rows = []
     print(
@@ -146,6 +150,8 @@ def main() -> None:
                 str(args.seed),
                 "--task-weight",
                 args.task_weight,
+                "--refine",
+                args.refine,
                 *options,
             ],
             capture_output=True,

@@ -119,6 +119,11 @@ def test_auto_keeps_the_fit_the_choice_rule_names_and_records_the_weight():
     assert np.array_equal(auto.weights_, fits[expected].weights_)
     assert fits[0.0].task_weight_ == 0.0
     assert auto.n_iter_ == sum(fits[w].n_iter_ for w in grid)
+    # the rule's inputs are kept: the same costs and energies, and one entry for one weight
+    assert_allclose(auto.task_weight_costs_, costs)
+    assert_allclose(auto.task_weight_energies_, energies)
+    assert auto.task_weight_costs_.shape == auto.task_weight_energies_.shape == (3,)
+    assert fits[1e-5].task_weight_costs_.shape == (1,)
 
 
 @pytest.mark.parametrize(

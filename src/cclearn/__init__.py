@@ -18,7 +18,7 @@ from ._objectives import OBJECTIVES
 from ._persistence import load, save
 from ._policy import PolicyLearner
 from ._projection import ProjectionLearner
-from ._refine import refine_constraint, refine_with_null_space
+from ._refine import refine_constraint, refine_rank, refine_with_null_space
 from ._simulate import constraint_projection, simulate
 from ._step2 import IdentifiabilityWarning
 
@@ -40,6 +40,7 @@ __all__ = [
     "metrics",
     "recordings",
     "refine_constraint",
+    "refine_rank",
     "refine_with_null_space",
     "save",
     "simulate",

@@ -460,7 +460,9 @@ def refine_rank(
     U : ndarray of shape (n_samples, n_action)
         Validated training data.
     share : float, default=RANK_SHARE
+        The least share of the motion a row takes out of Ñ u that must not be smooth.
     tol : float, default=RANK_TOL
+        The least fall of E a row must bring, as a share of E(0).
     random_state : int, RandomState instance or None
         Draws the subset, when there are more rows than :data:`REFINE_SAMPLES`.
     basis_from : ConstraintModel or None
