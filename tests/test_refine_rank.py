@@ -5,6 +5,7 @@ import warnings
 
 import numpy as np
 import pytest
+from conftest import outputs_by_thread_count
 from numpy.testing import assert_allclose
 
 from cclearn import ConstraintModel, NullSpaceComponent, ProjectionLearner, metrics
@@ -100,3 +101,44 @@ def test_refine_rank_is_checked():
         refine_rank(full, step1, data2.X, data2.U, tol=-1.0)
     with pytest.raises(ValueError, match="share must be"):
         refine_rank(full, step1, data2.X, data2.U, share="high")
+
+
+_THREAD_SCRIPT = """
+import sys
+from cclearn import ProjectionLearner
+from cclearn.systems import make_point_on_surface
+data = make_point_on_surface(20, 4, "plane", n_constraints=2, random_state=3)
+model = ProjectionLearner("state_independent", 16, refine="rank", random_state=5)
+model.fit(data.X, data.U)
+sys.stdout.write(str(model.n_constraints_) + model.predict_projection(data.X).tobytes().hex())
+"""
+
+
+def test_same_seed_same_model_whatever_the_thread_count():
+    outputs = outputs_by_thread_count(_THREAD_SCRIPT)
+    assert outputs[0] == outputs[1] and outputs[0].startswith("2")
+
+
+def test_cli_fit_refine_rank_prints_the_shares(tmp_path):
+    import subprocess
+    import sys
+
+    from cclearn import load
+
+    data = make_point_on_surface(20, 4, "plane", n_constraints=2, random_state=3)
+    np.savez(tmp_path / "d.npz", X=data.X, U=data.U)
+    common = ["fit", tmp_path / "d.npz", "--states", "X", "--actions", "U"]
+    common += ["--kind", "state_independent"]
+    for refine in ("rank", "off"):
+        run = subprocess.run(
+            [sys.executable, "-m", "cclearn.cli", *map(str, common)]
+            + ["--refine", refine, "--out", str(tmp_path / f"{refine}.npz")],
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
+        assert run.returncode == 0, run.stderr
+        assert "constraints found: 2" in run.stdout
+        assert ("chosen by the refinement" in run.stdout) == (refine == "rank")
+    assert load(tmp_path / "off.npz").refinement_ is None
+    assert len(load(tmp_path / "rank.npz").refinement_["rank_costs"]) == 4

@@ -24,6 +24,7 @@ from .. import (
     ProjectionLearner,
 )
 from .._base import named
+from .._refine import RANK_SHARE
 from .._tabular import read_columns
 from ._fit_recording import fit_recording
 from ._progress import Progress
@@ -135,6 +136,16 @@ def _task_weight(value: str) -> float | str:
     "null spaces of two or more dimensions: a number >= 0, or 'auto' to try 0, 1e-5 and "
     "1e-3 and keep the smallest whose null-space component has not shrunk.",
 )
+@click.option(
+    "--refine",
+    type=click.Choice(["auto", "rank", "off"]),
+    default="auto",
+    show_default=True,
+    help="Refine the constraint with the actions themselves (ProjectionLearner's refine): "
+    "'auto' where supported, 'rank' also chooses the number of constraints by it (for "
+    "null spaces of two or more dimensions, where step 1's component shrinks), 'off' is "
+    "the paper's method.",
+)
 @quiet_option
 def fit(
     data: Path,
@@ -150,6 +161,7 @@ def fit(
     no_task_part: bool,
     tol: float,
     task_weight: float | str,
+    refine: str,
     quiet: bool,
 ) -> None:
     """Fit a model to states and actions in DATA and save it.
@@ -179,6 +191,7 @@ def fit(
             method=method,
             tol=tol,
             task_weight=task_weight,
+            refine=False if refine == "off" else refine,
             random_state=seed,
         )
     tic = time.perf_counter()
@@ -202,11 +215,33 @@ def fit(
         f"in {seconds:.2f} s" + (" as null-space motion (b = 0)" if no_task_part else "")
     )
     echo(f"constraints found: {model.n_constraints_}")
+    ranked = None if no_task_part else (model.refinement_ or {}).get("rank_costs")
+    if ranked is not None:
+        shares = _non_smooth_shares(ranked, model.refinement_["rank_energies"])
+        echo(
+            f"chosen by the refinement (step 2's own rule: "
+            f"{model.refinement_['step2_n_constraints']}); a row is kept while the share of "
+            "the motion it takes out of N u that is not smooth exceeds "
+            f"{RANK_SHARE:g}:"
+        )
+        for s, share in enumerate(shares, start=1):
+            mark = "  <- kept" if s <= model.n_constraints_ else "  <- rejected"
+            echo(f"  row {s}: {share:.4g}{mark}")
+        echo("step 2's rank trace, for its own rule:")
     echo(f"rank trace (objectives for S = 0, 1, ...; {constraint.rank_rule_}):")
     names = ("ns", "ts", "combined")
     echo("  S  " + "".join(f"{name:>14}" for name in names))
     for s in range(len(constraint.rank_trace_["ns"])):
         values = "".join(f"{constraint.rank_trace_[name][s]:>14.6g}" for name in names)
-        mark = "  <- chosen" if s == model.n_constraints_ else ""
+        mark = "  <- chosen" if s == model.n_constraints_ and ranked is None else ""
         echo(f"  {s:<3}{values}{mark}")
     echo(f"model saved to {model_path}")
+
+
+def _non_smooth_shares(costs, energies) -> list[float]:
+    """Per row tried by ``refine="rank"``: the share of the motion it took out of Ñ u that
+    was not smooth (see :func:`cclearn.refine_rank`)."""
+    return [
+        (costs[s - 1] - costs[s]) / max(energies[s - 1] - energies[s], 1e-300)
+        for s in range(1, len(costs))
+    ]
