@@ -12,9 +12,12 @@ E the part of Σ‖Ñ u‖² that step 1's basis does not explain and P = Σ‖�
 fit: the shares of the true rows (the smallest matters), of the rows beyond them (the
 largest matters), and S as ``refine="rank"`` and step 2's own rule (eq. (9)) choose it.
 
-Problems: points on planes (``make_point_on_surface``, 30 trajectories; Q = 3 to 7) and the
-7-joint arm (``make_seven_dof``, the protocol of ``cclearn reproduce lwr``: 50 trajectories
-of 50 steps, 100 basis functions, step 1 with ``task_weight="auto"``; trial seeds as there).
+Problems: points on planes (``make_point_on_surface``, 30 trajectories; Q = 3 to 7), a
+point on a sphere (150 trajectories, a state-dependent constraint, step 1 with
+``task_weight="auto"``, 16 and 50 basis functions; printed also: E of the true Ñ u, the
+floor the basis sets, against E(0)) and the 7-joint arm (``make_seven_dof``, the protocol
+of ``cclearn reproduce lwr``: 50 trajectories of 50 steps, 100 basis functions, step 1
+with ``task_weight="auto"``; trial seeds as there).
 
     python benchmarks/refine_rank_margins.py [--seeds 3] [--skip-arm]
 """
@@ -40,6 +43,7 @@ from cclearn.kinematics import iiwa14
 from cclearn.systems import make_point_on_surface, make_seven_dof
 
 PLANES = [(3, 1, 16), (4, 2, 16), (5, 2, 24), (5, 3, 16), (5, 3, 24), (7, 1, 32), (7, 3, 32)]
+SPHERE_BASES = (16, 50)
 ARM = ["normal", "position", "wiping", "position_yaw", "position_tilt"]
 
 
@@ -106,6 +110,34 @@ def main() -> None:
             )
             lows.append(low)
             highs.append(high)
+    for n_basis in SPHERE_BASES:
+        for seed in range(args.seeds):
+            started = time.perf_counter()
+            data = make_point_on_surface(150, 3, "sphere", random_state=seed)
+            step1 = NullSpaceComponent(n_basis, task_weight="auto", random_state=seed)
+            step1.fit(data.X, data.U)
+            U_ts, U_ns = step1.decompose(data.X, data.U)
+            options = {"kind": "state_dependent", "n_basis": n_basis, "random_state": seed}
+            step2 = ConstraintModel(**options).fit(data.X, U_ns, U_ts)
+            full = ConstraintModel(**options, n_constraints=3).fit(data.X, U_ns, U_ts)
+            ranked, result = refine_rank(full, step1, data.X, data.U, update_null_space=False)
+            report(
+                f"sphere basis {n_basis} seed {seed}",
+                1,
+                shares(full, step1, data.X, data.U),
+                ranked.n_constraints_,
+                step2.n_constraints_,
+                time.perf_counter() - started,
+            )
+            spectral, k = step1._smooth_coordinates(data.X)
+            smooth = spectral.left[:, :k]
+            true_nu = np.einsum("nqr,nr->nq", data.N, data.U)
+            floor = np.sum((true_nu - smooth @ (smooth.T @ true_nu)) ** 2) / np.sum(data.U**2)
+            print(
+                f"{'':28s}     E(0) {result.rank_costs[0]:.2e}, E of the true Ñ u {floor:.2e};"
+                f" Σ‖N u‖² / Σ‖u‖² true {np.sum(true_nu**2) / np.sum(data.U**2):.3f}, "
+                f"after one refined row {result.rank_energies[1]:.3f}"
+            )
     if not args.skip_arm:
         arm = iiwa14()
         jacobian = arm.jacobian_function()

@@ -123,6 +123,36 @@ def _surface_recordings(match: re.Match) -> bool:
     return int(match["n"]) == results("surfaces")["n_trials"]
 
 
+def _lwr(kind: str) -> Callable[[re.Match], bool]:
+    """A figure of ``cclearn reproduce lwr`` for cclearn's learn Λ (``refine="rank"``)."""
+
+    def check(match: re.Match) -> bool:
+        content = results("lwr")
+        entries = [content[c] for c in _LWR_CONSTRAINTS]
+        met = [
+            e
+            for e in entries
+            if e["lambda_refined"]["s_right"] >= content["goal"]["s_right"]
+            and e["lambda_refined"]["nppe"]["mean"] < content["goal"]["nppe"]
+        ]
+        value = {
+            "trials": content["trials"],
+            "right": sum(
+                round(e["lambda_refined"]["s_right"] * content["trials"]) for e in entries
+            ),
+            "fits": content["trials"] * len(entries),
+            "goal_share": 100 * content["goal"]["s_right"],
+            "goal_nppe": content["goal"]["nppe"],
+            "worst_met": max(e["lambda_refined"]["nppe"]["mean"] for e in met),
+        }[kind]
+        return agrees(match["n"], value) if isinstance(value, float) else int(match["n"]) == value
+
+    return check
+
+
+_LWR_CONSTRAINTS = ("normal", "position", "wiping", "position_yaw", "position_tilt")
+
+
 RULES: list[tuple[str, Callable[[re.Match], bool]]] = [
     (r"§(?P<n>\d+(?:\.\d+)?)", _paper_section),
     (r"eq\. \((?P<n>\d+)\)", _paper_equation),
@@ -141,6 +171,12 @@ RULES: list[tuple[str, Callable[[re.Match], bool]]] = [
     (r"in \d+ of (?P<n>\d+) recordings", _surface_recordings),
     (r"a median\s+(?P<n>[\d.]+)° from the true ones", _surfaces("true_angle", "median")),
     (r"largest (?P<n>[\d.]+)°", _surfaces("true_angle", "max")),
+    (r"In (?P<n>\d+) trials per constraint", _lwr("trials")),
+    (r"S right in (?P<n>\d+) of \d+ fits", _lwr("right")),
+    (r"S right in \d+ of (?P<n>\d+) fits", _lwr("fits")),
+    (r"at least (?P<n>\d+) % of the\s+trials", _lwr("goal_share")),
+    (r"learn-Λ NPPE below (?P<n>[\d.]+)", _lwr("goal_nppe")),
+    (r"NPPE means of at\s+most (?P<n>[\d.e-]+) there", _lwr("worst_met")),
 ]
 
 

@@ -85,9 +85,10 @@ _MAX_ITER = 20
 _GRAM_RIDGE = 1e-10
 #: :func:`refine_rank` keeps a further constraint row only if the motion it takes out of
 #: Ñ u is at least this share not smooth: E falls by more than this times Σ‖Ñ u‖².
-#: Measured (refined rows; points on planes in R³ to R⁷, the 7-joint arm): a true row's
-#: motion was 0.13–0.88 not smooth (0.13: 800 samples of the arm), a row too many's at
-#: most 0.01.
+#: Measured (refined rows; points on planes in R³ to R⁷ and the 7-joint arm,
+#: ``benchmarks/refine_rank_margins.py``): a true row's motion was 0.13–0.88 not smooth,
+#: a row too many's at most 0.009 (where step 1's basis is fitted at a rank that leaves
+#: little of N u unexplained: ``benchmarks/refine_rank_basis.py``).
 RANK_SHARE = 0.05
 #: ... and only if it lowers E by more than this share of E(0), the part of u itself that
 #: is not a smooth function of x (rows that take out almost nothing are not weighed).
