@@ -75,6 +75,14 @@ def report(label, true_s, values, ranked, step2, seconds):
     return np.min(true_rows), (np.max(surplus) if surplus.size else -np.inf)
 
 
+def measure(label, true_s, data, step1, step2, full, started):
+    """S by ``refine_rank`` and by step 2's own rule, and the shares of every row, printed."""
+    ranked, _ = refine_rank(full, step1, data.X, data.U, update_null_space=False)
+    values = shares(full, step1, data.X, data.U)
+    seconds = time.perf_counter() - started
+    return report(label, true_s, values, ranked.n_constraints_, step2.n_constraints_, seconds)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=3)
@@ -99,15 +107,8 @@ def main() -> None:
             full = ConstraintModel(
                 "state_independent", n_constraints=n_action, random_state=seed
             ).fit(data.X, U_ns, U_ts)
-            ranked, _ = refine_rank(full, step1, data.X, data.U, update_null_space=False)
-            low, high = report(
-                f"plane Q={n_action} basis {n_basis} seed {seed}",
-                n_constraints,
-                shares(full, step1, data.X, data.U),
-                ranked.n_constraints_,
-                step2.n_constraints_,
-                time.perf_counter() - started,
-            )
+            label = f"plane Q={n_action} basis {n_basis} seed {seed}"
+            low, high = measure(label, n_constraints, data, step1, step2, full, started)
             lows.append(low)
             highs.append(high)
     for n_basis in SPHERE_BASES:
@@ -153,15 +154,8 @@ def main() -> None:
                 options["random_state"] = model_seed
                 step2 = ConstraintModel(**options).fit(data.X, U_ns, U_ts)
                 full = ConstraintModel(**options, n_constraints=6).fit(data.X, U_ns, U_ts)
-                ranked, _ = refine_rank(full, step1, data.X, data.U, update_null_space=False)
-                low, high = report(
-                    f"arm {constraint} trial {trial}",
-                    len(data.info["rows"]),
-                    shares(full, step1, data.X, data.U),
-                    ranked.n_constraints_,
-                    step2.n_constraints_,
-                    time.perf_counter() - started,
-                )
+                label, true_s = f"arm {constraint} trial {trial}", len(data.info["rows"])
+                low, high = measure(label, true_s, data, step1, step2, full, started)
                 lows.append(low)
                 highs.append(high)
     print(
