@@ -153,6 +153,18 @@ def _lwr(kind: str) -> Callable[[re.Match], bool]:
 _LWR_CONSTRAINTS = ("normal", "position", "wiping", "position_yaw", "position_tilt")
 
 
+def _kinematics_timing(match: re.Match) -> bool:
+    """The Jacobian timing, as the arms guide reports ``benchmarks/kinematics.py``."""
+    guide = (ROOT / "docs" / "guides" / "arms.md").read_text(encoding="utf-8")
+    found = re.search(
+        r"([\d,]+) Jacobians of a 7-joint arm take ([\d.]+) s in one\s+`SerialChain.jacobian` "
+        r"call against ([\d.]+) s",
+        guide,
+    )
+    # the README says "a hundred thousand" for the guide's 100,000
+    return found is not None and found[1] == "100,000" and match["n"] in {found[2], found[3]}
+
+
 RULES: list[tuple[str, Callable[[re.Match], bool]]] = [
     (r"§(?P<n>\d+(?:\.\d+)?)", _paper_section),
     (r"eq\. \((?P<n>\d+)\)", _paper_equation),
@@ -177,6 +189,8 @@ RULES: list[tuple[str, Callable[[re.Match], bool]]] = [
     (r"at least (?P<n>\d+) % of the\s+trials", _lwr("goal_share")),
     (r"learn-Λ NPPE below (?P<n>[\d.]+)", _lwr("goal_nppe")),
     (r"NPPE means of at\s+most (?P<n>[\d.e-]+) there", _lwr("worst_met")),
+    (r"take (?P<n>[\d.]+) s in one call", _kinematics_timing),
+    (r"against (?P<n>[\d.]+) s through its", _kinematics_timing),
 ]
 
 
