@@ -113,7 +113,9 @@ class ProjectionLearner(ActionEstimator):
         takes out of Ñ u motion that is not a smooth function of x (``RANK_SHARE``). It
         does not rest on step 1's ũ_ns, which shrinks where two or more directions are
         free (on the 7-joint arm it gets S right where eq. (9) does not, see
-        ``docs/guides/arms.md``); with ``n_constraints`` given it is ``True``.
+        ``docs/guides/arms.md``); with ``n_constraints`` given it is ``True``. Not the
+        default: on the paper's three-link arm it lost S in 1 of 10 learn-α trials
+        (``benchmarks/refine_rank_paper.py``).
     null_space : NullSpaceComponent or None, default=None
         Step 1 as an unfitted estimator, whose every parameter is then reachable as
         ``null_space__<name>``; None builds it from ``n_basis``, ``linear_features``,
