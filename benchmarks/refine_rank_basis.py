@@ -23,12 +23,7 @@ import warnings
 import numpy as np
 
 from cclearn import ConstraintModel, NullSpaceComponent, ProjectionLearner, metrics
-from cclearn._refine import (
-    RANK_SHARE,
-    _projected_actions,
-    first_rows,
-    refine_constraint,
-)
+from cclearn._refine import RANK_SHARE, non_smooth_shares, rank_by_refinement
 from cclearn.experiments._common import split_seed, trial_seeds
 from cclearn.kinematics import iiwa14
 from cclearn.systems import make_seven_dof
@@ -36,20 +31,8 @@ from cclearn.systems import make_seven_dof
 
 def choose(full, smooth, X, U):
     """refine_rank's rule on the given smooth functions: shares, S and the constraint."""
-    total = float(np.sum(U**2))
-    costs = [float(np.sum((U - smooth @ (smooth.T @ U)) ** 2)) / total]
-    energies, shares, kept = [1.0], [], first_rows(full, 0)
-    for n_rows in range(1, full.n_constraints_ + 1):
-        part = first_rows(full, n_rows)
-        refine_constraint(part, X, U, smooth)
-        projected = _projected_actions(part, X, U)
-        costs.append(float(np.sum((projected - smooth @ (smooth.T @ projected)) ** 2)) / total)
-        energies.append(float(np.sum(projected**2)) / total)
-        shares.append((costs[-2] - costs[-1]) / max(energies[-2] - energies[-1], 1e-300))
-        if shares[-1] <= RANK_SHARE:
-            break
-        kept = part
-    return shares, kept
+    kept, result = rank_by_refinement(full, X, U, smooth)
+    return non_smooth_shares(result.rank_costs, result.rank_energies), kept
 
 
 def case(label, train, test, step1, full):

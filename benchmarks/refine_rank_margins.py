@@ -31,13 +31,7 @@ import warnings
 import numpy as np
 
 from cclearn import ConstraintModel, NullSpaceComponent
-from cclearn._refine import (
-    RANK_SHARE,
-    _projected_actions,
-    first_rows,
-    refine_constraint,
-    refine_rank,
-)
+from cclearn._refine import RANK_SHARE, non_smooth_shares, rank_by_refinement, refine_rank
 from cclearn.experiments._common import split_seed, trial_seeds
 from cclearn.kinematics import iiwa14
 from cclearn.systems import make_point_on_surface, make_seven_dof
@@ -50,18 +44,8 @@ ARM = ["normal", "position", "wiping", "position_yaw", "position_tilt"]
 def shares(full, step1, X, U):
     """Non-smooth share of the motion each of the first 1 … max rows takes out of Ñ u."""
     spectral, k = step1._smooth_coordinates(X)
-    smooth = spectral.left[:, :k]
-    total = float(np.sum(U**2))
-    costs = [float(np.sum((U - smooth @ (smooth.T @ U)) ** 2)) / total]
-    energies = [1.0]
-    for n_rows in range(1, full.n_constraints_ + 1):
-        part = first_rows(full, n_rows)
-        if n_rows < U.shape[1]:  # Ñ = 0 has nothing to refine
-            refine_constraint(part, X, U, smooth)
-        projected = _projected_actions(part, X, U)
-        costs.append(float(np.sum((projected - smooth @ (smooth.T @ projected)) ** 2)) / total)
-        energies.append(float(np.sum(projected**2)) / total)
-    return -np.diff(costs) / np.maximum(-np.diff(energies), 1e-300)
+    _, result = rank_by_refinement(full, X, U, spectral.left[:, :k], stop=False)
+    return non_smooth_shares(result.rank_costs, result.rank_energies)
 
 
 def report(label, true_s, values, ranked, step2, seconds):

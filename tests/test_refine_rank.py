@@ -9,7 +9,7 @@ from conftest import outputs_by_thread_count
 from numpy.testing import assert_allclose
 
 from cclearn import ConstraintModel, NullSpaceComponent, ProjectionLearner, metrics
-from cclearn._refine import first_rows, refine_rank
+from cclearn._refine import first_rows, non_smooth_shares, refine_rank
 from cclearn.kinematics import iiwa14
 from cclearn.systems import make_point_on_surface, make_seven_dof
 
@@ -52,7 +52,7 @@ def test_rank_by_refinement_on_planes(n_action, n_constraints):
         assert np.array_equal(full.weights_, before)  # the full fit is not modified
         # the motion each kept row took out of Ñ u was mostly not smooth (task motion),
         # that of the row rejected next almost all smooth (null-space motion)
-        falls = -np.diff(result.rank_costs) / -np.diff(result.rank_energies)
+        falls = non_smooth_shares(result.rank_costs, result.rank_energies)
         assert len(falls) == n_constraints + 1
         assert np.all(falls[:-1] > 0.2) and falls[-1] < 0.02
         # a rule that keeps nothing gives S = 0 (the test can fail)

@@ -70,6 +70,8 @@ __all__ = [
     "REFINE_SAMPLES",
     "Refinement",
     "first_rows",
+    "non_smooth_shares",
+    "rank_by_refinement",
     "refine_constraint",
     "refine_rank",
     "held_out_error",
@@ -386,25 +388,45 @@ def refine_with_null_space(
     """
     if constraint.n_constraints_ == 0:
         return None
-    if len(X) > REFINE_SAMPLES:
-        rows = np.sort(make_rng(random_state).choice(len(X), REFINE_SAMPLES, replace=False))
-        X, U = X[rows], U[rows]
+    X, U = _refinement_rows(X, U, random_state)
     # one BLAS thread: the same seed then gives the same model whatever the thread count
     # (the SVD of the smooth basis differed in its last bits between 1 and 2 threads
     # with NumPy 1.24's OpenBLAS)
     with single_threaded_blas():
-        costs, choice = None, None
-        if null_space._candidate_count() > 1:
-            costs = smooth_basis_costs(constraint, null_space, X, U)
-            choice = _choose_basis(null_space, costs)
-        spectral, k = null_space._smooth_coordinates(X, choice)
+        spectral, k, costs, choice = _smooth_functions(null_space, constraint, X, U)
         result = refine_constraint(constraint, X, U, spectral.left[:, :k])
+    _finish(result, null_space, spectral, costs, choice, update_null_space)
+    return result
+
+
+def _refinement_rows(X, U, random_state):
+    """X and U, or a random :data:`REFINE_SAMPLES` of their rows when there are more."""
+    if len(X) <= REFINE_SAMPLES:
+        return X, U
+    rows = np.sort(make_rng(random_state).choice(len(X), REFINE_SAMPLES, replace=False))
+    return X[rows], U[rows]
+
+
+def _smooth_functions(null_space, basis_from, X, U):
+    """Step 1's spectral coordinates on X and their rank, with the candidate basis chosen
+    by :func:`smooth_basis_costs` at ``basis_from``'s Ñ when step 1 searched several (and
+    ``basis_from`` is given); also those costs and the choice (None: step 1's own)."""
+    costs, choice = None, None
+    if basis_from is not None and null_space._candidate_count() > 1:
+        costs = smooth_basis_costs(basis_from, null_space, X, U)
+        choice = _choose_basis(null_space, costs)
+    spectral, k = null_space._smooth_coordinates(X, choice)
+    return spectral, k, costs, choice
+
+
+def _finish(result, null_space, spectral, costs, choice, update_null_space) -> None:
+    """Record the basis choice on ``result``; with ``update_null_space`` make step 1 that
+    candidate's fit, with the refined ũ_ns as its weights."""
     result.basis_costs, result.basis = costs, choice
     if update_null_space:
         if choice is not None:
             null_space._adopt_candidate(choice)
         null_space.weights_ = spectral.to_weights(result.coefficients)
-    return result
 
 
 def first_rows(constraint, n_rows: int):
@@ -485,35 +507,53 @@ def refine_rank(
             raise ValueError(f"{name} must be a finite number >= 0; got {value!r}.")
         if not (np.isfinite(value) and value >= 0):
             raise ValueError(f"{name} must be a finite number >= 0; got {value!r}.")
-    if len(X) > REFINE_SAMPLES:
-        rows = np.sort(make_rng(random_state).choice(len(X), REFINE_SAMPLES, replace=False))
-        X, U = X[rows], U[rows]
+    X, U = _refinement_rows(X, U, random_state)
     with single_threaded_blas():
-        costs, choice = None, None
-        if basis_from is not None and null_space._candidate_count() > 1:
-            costs = smooth_basis_costs(basis_from, null_space, X, U)
-            choice = _choose_basis(null_space, costs)
-        spectral, k = null_space._smooth_coordinates(X, choice)
-        smooth = spectral.left[:, :k]
-        total = max(float(np.sum(U**2)), 1e-300)
-        unexplained = float(np.sum((U - smooth @ (smooth.T @ U)) ** 2)) / total
-        kept = first_rows(full, 0)
-        result = Refinement(unexplained, unexplained, 0, "no_constraint", (smooth.T @ U).T)
-        rank_costs, rank_energies = [unexplained], [1.0]
-        for n_rows in range(1, full.n_constraints_ + 1):
-            part = first_rows(full, n_rows)
-            trial = refine_constraint(part, X, U, smooth)
-            energy = float(np.sum(_projected_actions(part, X, U) ** 2)) / total
-            rank_costs.append(trial.cost_after)
-            rank_energies.append(energy)
-            fall = rank_costs[-2] - rank_costs[-1]
-            if fall <= share * (rank_energies[-2] - energy) or fall <= tol * unexplained:
-                break
-            kept, result = part, trial
-    result.basis_costs, result.basis = costs, choice
-    result.rank_costs, result.rank_energies = np.array(rank_costs), np.array(rank_energies)
-    if update_null_space:
-        if choice is not None:
-            null_space._adopt_candidate(choice)
-        null_space.weights_ = spectral.to_weights(result.coefficients)
+        spectral, k, costs, choice = _smooth_functions(null_space, basis_from, X, U)
+        kept, result = rank_by_refinement(full, X, U, spectral.left[:, :k], share, tol)
+    _finish(result, null_space, spectral, costs, choice, update_null_space)
     return kept, result
+
+
+def rank_by_refinement(full, X, U, smooth, share=RANK_SHARE, tol=RANK_TOL, stop=True):
+    """The rule of :func:`refine_rank` on given smooth functions (its parameters).
+
+    With ``stop=False`` every row of ``full`` is refined and recorded, and the rule only
+    chooses which are kept (for measuring its margins: ``benchmarks/``).
+
+    Returns
+    -------
+    constraint : ConstraintModel
+        The first S vectors of ``full``, refined.
+    refinement : Refinement
+        Of that fit, with ``rank_costs`` and ``rank_energies`` of every row tried.
+    """
+    total = max(float(np.sum(U**2)), 1e-300)
+    unexplained = float(np.sum((U - smooth @ (smooth.T @ U)) ** 2)) / total
+    kept = first_rows(full, 0)
+    result = Refinement(unexplained, unexplained, 0, "no_constraint", (smooth.T @ U).T)
+    rank_costs, rank_energies, searching = [unexplained], [1.0], True
+    for n_rows in range(1, full.n_constraints_ + 1):
+        part = first_rows(full, n_rows)
+        trial = refine_constraint(part, X, U, smooth)
+        energy = float(np.sum(_projected_actions(part, X, U) ** 2)) / total
+        rank_costs.append(trial.cost_after)
+        rank_energies.append(energy)
+        fall = rank_costs[-2] - rank_costs[-1]
+        if fall <= share * (rank_energies[-2] - energy) or fall <= tol * unexplained:
+            searching = False
+            if stop:
+                break
+        if searching:
+            kept, result = part, trial
+    result.rank_costs, result.rank_energies = np.array(rank_costs), np.array(rank_energies)
+    return kept, result
+
+
+def non_smooth_shares(rank_costs, rank_energies) -> NDArray[np.float64]:
+    """Per row tried: the share of the motion it took out of Ñ u that was not smooth,
+    (E(S − 1) − E(S)) / (P(S − 1) − P(S)), from a refinement's ``rank_costs`` and
+    ``rank_energies``."""
+    falls = -np.diff(np.asarray(rank_costs, dtype=float))
+    taken = -np.diff(np.asarray(rank_energies, dtype=float))
+    return falls / np.maximum(taken, 1e-300)

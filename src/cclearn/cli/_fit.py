@@ -24,7 +24,7 @@ from .. import (
     ProjectionLearner,
 )
 from .._base import named
-from .._refine import RANK_SHARE
+from .._refine import RANK_SHARE, non_smooth_shares
 from .._tabular import read_columns
 from ._fit_recording import fit_recording
 from ._progress import Progress
@@ -217,7 +217,7 @@ def fit(
     echo(f"constraints found: {model.n_constraints_}")
     ranked = None if no_task_part else (model.refinement_ or {}).get("rank_costs")
     if ranked is not None:
-        shares = _non_smooth_shares(ranked, model.refinement_["rank_energies"])
+        shares = non_smooth_shares(ranked, model.refinement_["rank_energies"])
         echo(
             f"chosen by the refinement (step 2's own rule: "
             f"{model.refinement_['step2_n_constraints']}); a row is kept while the share of "
@@ -236,12 +236,3 @@ def fit(
         mark = "  <- chosen" if s == model.n_constraints_ and ranked is None else ""
         echo(f"  {s:<3}{values}{mark}")
     echo(f"model saved to {model_path}")
-
-
-def _non_smooth_shares(costs, energies) -> list[float]:
-    """Per row tried by ``refine="rank"``: the share of the motion it took out of Ñ u that
-    was not smooth (see :func:`cclearn.refine_rank`)."""
-    return [
-        (costs[s - 1] - costs[s]) / max(energies[s - 1] - energies[s], 1e-300)
-        for s in range(1, len(costs))
-    ]
