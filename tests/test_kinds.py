@@ -10,6 +10,7 @@ from cclearn._kinds import (
     Selection,
     StateDependent,
     StateIndependent,
+    VectorField,
     make_kind,
 )
 from cclearn.systems import ThreeLinkArm, make_arm
@@ -35,6 +36,7 @@ def _kinds():
         StateIndependent(5, 1.0, False, None),
         StateDependent(5, 1.0, False, None),
         Selection(5, 1.0, False, _jacobian),
+        VectorField(5, 1.0, False, None),
     ]
 
 
@@ -63,7 +65,12 @@ def test_make_kind_builds_one_object_per_name_and_rejects_others():
         jacobian = _jacobian if name == "selection" else None
         kind = make_kind(ConstraintModel(name, jacobian=jacobian))
         assert type(kind) is cls and kind.name == name
-    assert set(KIND_CLASSES) == {"state_independent", "state_dependent", "selection"}
+    assert set(KIND_CLASSES) == {
+        "state_independent",
+        "state_dependent",
+        "selection",
+        "vector_field",
+    }
     with pytest.raises(ValueError, match="kind"):
         make_kind(ConstraintModel("curved"))
 
@@ -104,7 +111,8 @@ def test_vectors_are_unit_orthogonal_and_their_derivative_is_right(kind):
     start = free @ rng.standard_normal(free.shape[1])
     frame = kind.frame(free, start)
     n_angles = kind.n_angles(free, N_ACTION)
-    assert n_angles == (free.shape[1] - 1 if isinstance(kind, Selection) else N_ACTION - 1)
+    expected = {Selection: free.shape[1] - 1, VectorField: N_ACTION}.get(type(kind), N_ACTION - 1)
+    assert n_angles == expected
     vector_map = kind.vector_map(frame, previous, rows, design.jacobians)
     theta = rng.uniform(0.3, 2.8, (N_SAMPLES, n_angles))
     direction, row = vector_map(theta)
@@ -121,7 +129,8 @@ def test_vectors_are_unit_orthogonal_and_their_derivative_is_right(kind):
 
 @pytest.mark.parametrize("kind", _kinds(), ids=lambda k: k.name)
 def test_the_start_weights_point_along_the_start_direction(kind):
-    """θ = π/2 at the start: the vector is the start direction itself (no earlier rows)."""
+    """θ = π/2 (v = e_Q for the field) at the start: the vector is the start direction
+    itself (no earlier rows)."""
     rng = np.random.default_rng(4)
     X, design = _design(kind)
     previous = np.zeros((N_SAMPLES, 0, N_ACTION))

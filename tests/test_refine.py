@@ -20,7 +20,9 @@ def _arm_problem(kind, n_basis):
     return data, model, spectral.left[:, :k]
 
 
-@pytest.mark.parametrize("kind, n_basis", [("state_dependent", 5), ("state_independent", 1)])
+@pytest.mark.parametrize(
+    "kind, n_basis", [("state_dependent", 5), ("state_independent", 1), ("vector_field", 5)]
+)
 def test_analytic_jacobian_and_system_match_finite_differences(kind, n_basis):
     data, model, smooth = _arm_problem(kind, n_basis)
     evaluate, system, features, start = _angle_problem(model, data.X, data.U, smooth)

@@ -106,8 +106,9 @@ from ._validation import (
 
 __all__ = ["ClosedFormConstraint", "CLOSED_FORM_KINDS"]
 
-#: The same constraint models as :class:`~cclearn.ConstraintModel`.
-CLOSED_FORM_KINDS = KINDS
+#: The constraint models of :class:`~cclearn.ConstraintModel` but ``"vector_field"``
+#: (the closed form's state-dependent rows, W Φ(x) with Φ = β ⊗ I, are already a field).
+CLOSED_FORM_KINDS = tuple(k for k in KINDS if k != "vector_field")
 
 # Energies equal to within this fraction of the total count as ties when S is chosen.
 _TIE = 1e-12

@@ -231,13 +231,19 @@ class ConstraintModel(ConstraintPredictions, ActionEstimator):
 
     Parameters
     ----------
-    kind : {"state_dependent", "state_independent", "selection"}, default="state_dependent"
+    kind : {"state_dependent", "state_independent", "selection", "vector_field"}, \
+default="state_dependent"
         ``"state_independent"``: a constant Ã with orthonormal rows.
         ``"state_dependent"``: rows α̂_s(x) with angles θ_s(x) = W_s β(x) (paper §3.4).
         ``"selection"``: Ã(x) = Λ J(x) for the given ``jacobian``, Λ with orthonormal rows
         in task space (paper eq. (10) ``learn-lambda``).
+        ``"vector_field"`` (not in the paper): rows α_s(x) ∝ W_s β(x) ∈ R^Q, a field in
+        action space, orthonormalised in turn. Angles cannot follow a normal that turns
+        all the way round (a sphere's: :func:`~cclearn._kinds.field_direction`); a field
+        can, and with ``linear_features`` holds the sphere's normal exactly.
     n_basis : int, default=16
-        Radial basis functions for ``"state_dependent"`` (ignored otherwise).
+        Radial basis functions for ``"state_dependent"`` and ``"vector_field"`` (ignored
+        otherwise).
     objective : {"ns", "ts", "combined"}, default="ns"
         Objective used to fit each vector: eq. (7) ``learn-n-uns`` (the paper's choice in
         Algorithm 1), eq. (8) ``learn-n-uts``, or their sum eq. (9) ``learn-n-with-tasks``.
@@ -256,7 +262,7 @@ class ConstraintModel(ConstraintPredictions, ActionEstimator):
     jacobian : callable or None, default=None
         For ``"selection"``: maps states (n, n_state) to Jacobians (n, n_task, n_action).
     linear_features : bool, default=False
-        Append x to β(x) for ``"state_dependent"``.
+        Append x to β(x) for ``"state_dependent"`` and ``"vector_field"``.
     width_scale : float, default=1.0
         Kernel width as a multiple of the mean distance between centres.
     n_restarts : int, default=1
@@ -477,7 +483,8 @@ class ConstraintModel(ConstraintPredictions, ActionEstimator):
         size = design.n_task
         # vector s has size − s − 1 angles (selection) and a frame of size − s columns;
         # both are stored padded with zeros to a common shape
-        self.weights_ = np.zeros((len(vectors), size - 1, design.features.shape[1]))
+        n_rows = kind.weight_rows(size)
+        self.weights_ = np.zeros((len(vectors), n_rows, design.features.shape[1]))
         self.frames_ = np.zeros((len(vectors), size, size))
         for s, vector in enumerate(vectors):
             self.weights_[s, : vector.weights.shape[0]] = vector.weights

@@ -22,6 +22,12 @@ eq. (10) ``learn-lambda``, eq. (11) ``alpha-representation`` of the paper; R is 
 rotation of :func:`~cclearn._directions.chart_towards`, N_prev the projection away from
 the vectors fitted before, B a basis of the task directions left by the earlier rows of Λ.)
 
+A fourth kind, ``vector_field`` (:class:`VectorField`, not in the paper), is
+``state_dependent`` with the rows given as a field instead of by angles: vector s is
+N_prev R v(x) normalised, v(x) = W β(x) ∈ R^Q (Q weights per vector instead of Q − 1),
+so that it can follow a normal that turns all the way round (:func:`field_direction`).
+The closed form has no such kind: its state-dependent rows are already a field.
+
 A kind object is built from the estimator's parameters by :func:`make_kind`, each time it
 is needed (it holds no fitted state, so a loaded model needs nothing more than its
 parameters and fitted attributes).
@@ -57,8 +63,10 @@ __all__ = [
     "Selection",
     "StateDependent",
     "StateIndependent",
+    "VectorField",
     "call_jacobian",
     "charted_direction",
+    "field_direction",
     "make_kind",
 ]
 
@@ -119,6 +127,29 @@ def charted_direction(theta, chart, previous, derivative: bool) -> Direction:
     return orthogonalise(raw, d_raw, previous)
 
 
+def field_direction(values, chart, previous, derivative: bool) -> Direction:
+    """α_n = normalise(N_prev,n R v_n) with its derivative, for rows given as a vector
+    field v(x) = W f(x) in action space instead of angles (kind ``"vector_field"``).
+
+    A field can turn through every direction as x moves (the normals of a sphere), where
+    eq. (11)'s angles cannot: θ(x) continuous over a closed surface makes â(θ(x)) a map
+    that contracts to a point, which the normal map of a sphere is not (even up to sign).
+    α is singular only where N_prev R v vanishes.
+
+    Parameters
+    ----------
+    values : ndarray of shape (n, Q)
+        v_n in the frame R.
+    chart : ndarray of shape (Q, Q)
+        R.
+    previous : ndarray of shape (n, S_prev, Q)
+    derivative : bool
+    """
+    raw = values @ chart.T
+    d_raw = np.broadcast_to(chart, (len(values), *chart.shape)) if derivative else None
+    return orthogonalise(raw, d_raw, previous)
+
+
 def _leading_directions(projection: NDArray[np.float64], k: int) -> NDArray[np.float64]:
     """Orthonormal columns spanning the k leading eigenvectors of a (mean) projection."""
     _, vectors = np.linalg.eigh(projection)
@@ -127,13 +158,14 @@ def _leading_directions(projection: NDArray[np.float64], k: int) -> NDArray[np.f
 
 class _ChartedVector:
     """Vector map θ → (α, None) of the charted kinds for one frame R (see
-    :func:`charted_direction`); the second item is the new row of Λ for selection."""
+    :func:`charted_direction`, or :func:`field_direction` for ``"vector_field"``); the
+    second item is the new row of Λ for selection."""
 
-    def __init__(self, frame, previous):
-        self.frame, self.previous = frame, previous
+    def __init__(self, frame, previous, direction=charted_direction):
+        self.frame, self.previous, self.direction = frame, previous, direction
 
     def __call__(self, theta, derivative: bool = True) -> tuple[Direction, None]:
-        return charted_direction(theta, self.frame, self.previous, derivative), None
+        return self.direction(theta, self.frame, self.previous, derivative), None
 
 
 class _SelectionVector:
@@ -175,6 +207,9 @@ class ConstraintKind:
     #: The closed form takes its candidate rows from the task-energy fraction (with a
     #: task part) instead of from the stationary eigenproblem.
     rows_from_task_fraction: ClassVar[bool] = False
+    #: How a vector's weights become its direction: :func:`charted_direction` (eq. (11))
+    #: or :func:`field_direction`.
+    direction: ClassVar[Callable] = staticmethod(charted_direction)
 
     def __init__(self, n_basis: int, width_scale: float, linear_features: bool, jacobian):
         self.n_basis = n_basis
@@ -242,6 +277,11 @@ class ConstraintKind:
         """Angles of a vector (eq. (11)): the charted vectors use all Q − 1."""
         return n_action - 1
 
+    def weight_rows(self, size: int) -> int:
+        """Rows of the stored weights ``weights_[s]`` (padded with zeros) for vectors of
+        ``size`` components."""
+        return size - 1
+
     def start_weights(self, n_angles: int, n_features: int) -> NDArray[np.float64]:
         """W at the start: θ(x) = π/2, so that â = e_k everywhere (a quarter turn from
         every singularity of eq. (11))."""
@@ -251,7 +291,7 @@ class ConstraintKind:
 
     def vector_map(self, frame, previous, rows, jacobians) -> Callable:
         """θ → (Direction, new row of Λ or None) for a vector in ``frame``."""
-        return _ChartedVector(frame, previous)
+        return _ChartedVector(frame, previous, self.direction)
 
     def fitted_rows(self, design: Design, weights, frames, selection) -> NDArray[np.float64]:
         """Orthonormal rows (n, S, Q) of a fitted :class:`~cclearn.ConstraintModel`."""
@@ -259,7 +299,7 @@ class ConstraintKind:
         previous = np.zeros((features.shape[0], 0, frames.shape[1]))
         for s in range(weights.shape[0]):
             theta = features @ weights[s].T
-            alpha = charted_direction(theta, frames[s], previous, False).alpha
+            alpha = self.direction(theta, frames[s], previous, False).alpha
             previous = np.concatenate([previous, alpha[:, None, :]], axis=1)
         return previous
 
@@ -348,6 +388,29 @@ class StateDependent(ConstraintKind):
         return vh[:, :n_rows, :]
 
 
+class VectorField(StateDependent):
+    """Rows α_s(x) = normalise(N_prev R v_s(x)) with v_s(x) = W_s β(x) ∈ R^Q: a vector
+    field in action space (not in the paper). Eq. (11)'s angles cannot follow a normal
+    that turns all the way round (:func:`field_direction`); a field can, at the price of
+    one more weight row per vector (Q instead of Q − 1). Everything else is
+    ``"state_dependent"``'s."""
+
+    name = "vector_field"
+    direction = staticmethod(field_direction)
+
+    def n_angles(self, free, n_action: int) -> int:
+        return n_action
+
+    def weight_rows(self, size: int) -> int:
+        return size
+
+    def start_weights(self, n_angles, n_features) -> NDArray[np.float64]:
+        # β sums to one over the radial features: v(x) = e_Q, which R takes to the start
+        start = np.zeros((n_angles, n_features))
+        start[-1, : self.n_basis] = 1.0
+        return start
+
+
 class Selection(ConstraintKind):
     """Ã(x) = Λ J(x) for a given Jacobian, Λ with orthonormal rows (eq. (10))."""
 
@@ -420,7 +483,7 @@ class Selection(ConstraintKind):
 
 #: The kind classes by the name of the ``kind`` parameter.
 KIND_CLASSES: dict[str, type[ConstraintKind]] = {
-    cls.name: cls for cls in (StateDependent, StateIndependent, Selection)
+    cls.name: cls for cls in (StateDependent, StateIndependent, Selection, VectorField)
 }
 
 

@@ -75,13 +75,16 @@ class ProjectionLearner(ActionEstimator):
 
     Parameters
     ----------
-    kind : {"state_dependent", "state_independent", "selection"}, default="state_dependent"
-        Constraint model of step 2 (see :class:`ConstraintModel`).
+    kind : {"state_dependent", "state_independent", "selection", "vector_field"}, \
+default="state_dependent"
+        Constraint model of step 2 (see :class:`ConstraintModel`; the closed form has
+        no ``"vector_field"``).
     n_basis : int or sequence of int, default=16
         Radial basis functions of the null-space component (step 1); a sequence is
         searched by held-out cost (see :class:`NullSpaceComponent`).
     constraint_basis : int or None, default=None
-        Radial basis functions of a ``"state_dependent"`` constraint; ``None`` uses
+        Radial basis functions of a ``"state_dependent"`` or ``"vector_field"``
+        constraint; ``None`` uses
         step 1's (chosen) number.
     objective, rank_objective, n_constraints, tol, jacobian
         Passed to :class:`ConstraintModel` (``objective`` and ``rank_objective`` are not

@@ -80,7 +80,7 @@ __all__ = [
 ]
 
 #: Constraint kinds :func:`refine_constraint` supports.
-REFINABLE_KINDS = ("state_independent", "state_dependent", "selection")
+REFINABLE_KINDS = ("state_independent", "state_dependent", "selection", "vector_field")
 # Caps on evaluations (selection kind) and iterations (angle kinds) of the refinement.
 _MAX_NFEV = 100
 _MAX_ITER = 20
@@ -158,32 +158,41 @@ def _angle_problem(constraint, X, U, smooth):
 
         ∂v_n / ∂θ_s,n = −[(A⁺u_n)_s (I − P_n) + (A⁺)ᵀ_{:,s} v_nᵀ] R_s ∂â/∂θ  =: g_n,
 
-    and ∂θ_s,n / ∂W_s = β(x_n): J_v has the per-sample product form g_n ⊗ β(x_n). The
+    and ∂θ_s,n / ∂W_s = β(x_n): J_v has the per-sample product form g_n ⊗ β(x_n). For a
+    field (kind ``"vector_field"``) a_s,n = R_s W_s β(x_n), and R_s replaces R_s ∂â/∂θ. The
     residual r = (I − Z Zᵀ) v projects across samples, so J = (I − Z Zᵀ) J_v and
 
         JᵀJ = J_vᵀJ_v − (ZᵀJ_v)ᵀ(ZᵀJ_v),    Jᵀr = J_vᵀ r.
 
-    Returns ``evaluate`` (weights of shape (S·(Q−1), M) → StructuredResiduals with r and
-    g), ``system`` (→ JᵀJ, Jᵀr), the features β and the start.
+    Returns ``evaluate`` (weights of shape (S·D, M), D = Q − 1 angles or Q field entries,
+    → StructuredResiduals with r and g), ``system`` (→ JᵀJ, Jᵀr), the features β and the
+    start.
     """
     features = (
         constraint.basis_.transform(X) if constraint.basis_ is not None else np.ones((len(X), 1))
     )
     n_rows, n_angles, n_features = np.shape(constraint.weights_)
     frames = constraint.frames_
+    field = constraint.kind == "vector_field"
     start = np.array(constraint.weights_, dtype=np.float64).reshape(n_rows * n_angles, -1)
 
     def evaluate(weights) -> StructuredResiduals:
         n, q = U.shape
         # θ_s,d(x_n) of every row at once: one product with the stacked weights
         angles = (features @ weights.T).reshape(n, n_rows, n_angles)
-        raw = np.stack([unit_vector(angles[:, s]) @ frames[s].T for s in range(n_rows)], 2)
-        d_raw = np.stack(
-            [np.matmul(frames[s], unit_vector_jacobian(angles[:, s])) for s in range(n_rows)],
-            axis=2,
-        )  # (n, Q, S, D)
-        # A⁺ = (AᵀA)⁻¹Aᵀ, (n, S, Q); the raw vectors are unit vectors, and a tiny ridge
-        # keeps the solve defined where two of them meet (the span then loses a dimension)
+        if field:  # a_s = R_s v_s(x), v_s = W_s β(x): ∂a_s/∂v_s = R_s
+            raw = np.stack([angles[:, s] @ frames[s].T for s in range(n_rows)], 2)
+            d_raw = np.broadcast_to(frames[:, None], (n_rows, n, q, n_angles))
+            d_raw = np.moveaxis(d_raw, 0, 2)
+        else:
+            raw = np.stack([unit_vector(angles[:, s]) @ frames[s].T for s in range(n_rows)], 2)
+            d_raw = np.stack(
+                [np.matmul(frames[s], unit_vector_jacobian(angles[:, s])) for s in range(n_rows)],
+                axis=2,
+            )  # (n, Q, S, D)
+        # A⁺ = (AᵀA)⁻¹Aᵀ, (n, S, Q); the raw vectors are unit vectors (of norm about 1
+        # for a field, whose start is a unit field), and a tiny ridge keeps the solve
+        # defined where two of them meet (the span then loses a dimension)
         gram = np.einsum("nqs,nqt->nst", raw, raw) + _GRAM_RIDGE * np.eye(n_rows)
         pinv = np.linalg.solve(gram, np.swapaxes(raw, 1, 2))
         along = np.einsum("nsq,nq->ns", pinv, U)

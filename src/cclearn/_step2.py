@@ -37,8 +37,9 @@ __all__ = [
     "warn_if_unidentifiable",
 ]
 
-#: Constraint models shared by both step-2 estimators.
-KINDS = ("state_dependent", "state_independent", "selection")
+#: Constraint models of :class:`~cclearn.ConstraintModel` (the closed form has all but
+#: ``"vector_field"``: :data:`~cclearn.CLOSED_FORM_KINDS`).
+KINDS = ("state_dependent", "state_independent", "selection", "vector_field")
 
 
 def check_common_params(estimator, kinds: Sequence[str]) -> None:

@@ -1,0 +1,80 @@
+"""A point held on a sphere: constraint rows by angles (eq. (11)) against a vector field.
+
+Run on demand:  python benchmarks/sphere_kinds.py [--seeds 5] [--trajectories 30 150]
+
+``make_point_on_surface(surface="sphere")``: the constraint is the radial unit vector
+x / ‖x‖, which turns through every direction over the data. Each kind (``"state_dependent"``,
+angles θ(x) = W β(x); ``"vector_field"``, rows ∝ W β(x)) is fitted with 16 RBFs and linear
+features (so that the field can hold x / ‖x‖ exactly) in four ways:
+
+* on the true components u_ns and u_ts, S fixed to 1 (``ConstraintModel``): can the kind
+  represent the constraint at all;
+* the same with S chosen by Algorithm 1's rule;
+* the whole method from u alone (``ProjectionLearner``, default ``refine="auto"``);
+* the same with S chosen by the refinement (``refine="rank"``).
+
+Prints, per case, the share of fits with S = 1 and the median and largest NPPE on test
+data from another seed (the same sphere; NPPE judges Ñ only, so another policy is fine).
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+import warnings
+
+import numpy as np
+
+from cclearn import ConstraintModel, ProjectionLearner, metrics
+from cclearn.systems import make_point_on_surface
+
+KINDS = ("state_dependent", "vector_field")
+CASES = ("true u_ns, S = 1", "true u_ns, S chosen", "from u, refine=auto", "from u, refine=rank")
+
+
+def _fit(case: str, kind: str, data, seed: int):
+    if case.startswith("true"):
+        fixed = 1 if case.endswith("S = 1") else None
+        model = ConstraintModel(
+            kind, 16, linear_features=True, n_constraints=fixed, random_state=seed
+        )
+        return model.fit(data.X, data.U_ns, data.U_ts)
+    refine = "rank" if case.endswith("rank") else "auto"
+    model = ProjectionLearner(
+        kind, 16, linear_features=True, refine=refine, task_weight="auto", random_state=seed
+    )
+    return model.fit(data.X, data.U)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, default=5)
+    parser.add_argument("--trajectories", type=int, nargs="+", default=[30, 150])
+    args = parser.parse_args()
+    warnings.simplefilter("ignore")
+    print("| case | kind | trajectories | S = 1 | NPPE median | NPPE max | s per fit |")
+    print("|---|---|---|---|---|---|---|")
+    for case in CASES:
+        for kind in KINDS:
+            for n_trajectories in args.trajectories:
+                found, errors, started = [], [], time.perf_counter()
+                for seed in range(args.seeds):
+                    data = make_point_on_surface(n_trajectories, 3, "sphere", random_state=seed)
+                    test = make_point_on_surface(
+                        n_trajectories, 3, "sphere", random_state=seed + 1000
+                    )
+                    model = _fit(case, kind, data, seed)
+                    found.append(int(model.n_constraints_))
+                    N = model.predict_projection(test.X)
+                    errors.append(metrics.nppe(test.N, N, test.Pi, test.U))
+                seconds = (time.perf_counter() - started) / args.seeds
+                right = sum(s == 1 for s in found)
+                print(
+                    f"| {case} | {kind} | {n_trajectories} | {right}/{len(found)} | "
+                    f"{np.median(errors):.2g} | {np.max(errors):.2g} | {seconds:.1f} |",
+                    flush=True,
+                )
+
+
+if __name__ == "__main__":
+    main()

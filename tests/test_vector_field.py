@@ -1,0 +1,90 @@
+"""Constraint rows as a vector field, kind="vector_field" (cclearn._kinds.VectorField).
+
+Eq. (11)'s angles θ(x) = W β(x) cannot follow a normal that turns all the way round: on a
+sphere the normal map is not the image of any continuous θ(x) (see
+:func:`cclearn._kinds.field_direction`). A field v(x) = W f(x), normalised, can; with
+linear features it holds the sphere's normal x / ‖x‖ exactly.
+"""
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from numpy.testing import assert_array_equal
+
+import cclearn
+from cclearn import ClosedFormConstraint, ConstraintModel, ProjectionLearner, metrics
+from cclearn._tabular import write_columns
+from cclearn.systems import make_point_on_surface
+
+
+def _sphere(seed, n_trajectories=20):
+    train = make_point_on_surface(n_trajectories, 3, "sphere", random_state=seed)
+    test = make_point_on_surface(n_trajectories, 3, "sphere", random_state=seed + 1000)
+    return train, test
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_the_field_learns_the_normal_of_a_sphere_where_the_angles_cannot(seed):
+    """On the true components (S fixed to 1): the field with linear features recovers
+    the normal to rounding, the angles miss it even with them (measured NPPE 0.23–0.45
+    here, 0.22–0.78 at 40 trajectories)."""
+    train, test = _sphere(seed)
+    errors = {}
+    for kind in ("vector_field", "state_dependent"):
+        model = ConstraintModel(kind, 16, linear_features=True, n_constraints=1, random_state=seed)
+        model.fit(train.X, train.U_ns, train.U_ts)
+        errors[kind] = metrics.nppe(test.N, model.predict_projection(test.X), test.Pi, test.U)
+    assert errors["vector_field"] < 1e-12
+    assert errors["state_dependent"] > 0.1
+
+
+def test_field_weights_have_one_row_per_action_dimension_and_start_along_the_start():
+    train, _ = _sphere(0)
+    model = ConstraintModel("vector_field", 8, n_constraints=2, random_state=0)
+    model.fit(train.X, train.U_ns, train.U_ts)
+    assert model.weights_.shape == (2, 3, 8)
+    rows = model._rows(train.X)
+    assert np.allclose(np.einsum("nsq,ntq->nst", rows, rows), np.eye(2), atol=1e-10)
+
+
+def test_projection_learner_with_a_field_refines_saves_and_loads(tmp_path):
+    train, test = _sphere(1)
+    model = ProjectionLearner("vector_field", 12, n_constraints=1, random_state=0)
+    model.fit(train.X, train.U)
+    assert model.refinement_ is not None and model.n_constraints_ == 1
+    path = tmp_path / "field.npz"
+    model.save(path)
+    again = cclearn.load(path)
+    assert again.constraint_.kind == "vector_field"
+    assert_array_equal(again.predict_projection(test.X), model.predict_projection(test.X))
+
+
+def test_the_closed_form_has_no_field_kind():
+    """The closed form's state-dependent rows are already a field (Φ = β ⊗ I)."""
+    train, _ = _sphere(0)
+    with pytest.raises(ValueError, match="kind"):
+        ClosedFormConstraint("vector_field").fit(train.X, train.U_ns, train.U_ts)
+
+
+def test_the_command_line_fits_a_field_and_refuses_it_in_closed_form(tmp_path):
+    train, _ = _sphere(0, n_trajectories=10)
+    data = tmp_path / "sphere.csv"
+    write_columns(data, ["x", "y", "z", "vx", "vy", "vz"], np.hstack([train.X, train.U]))
+    base = [sys.executable, "-m", "cclearn.cli", "fit", str(data), "--states", "x,y,z"]
+    base += ["--actions", "vx,vy,vz", "--kind", "vector_field", "--n-basis", "8"]
+    run = subprocess.run(base + ["--out", str(tmp_path / "m.npz")], capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
+    assert cclearn.load(tmp_path / "m.npz").kind == "vector_field"
+    run = subprocess.run(
+        base + ["--method", "closed_form", "--out", str(tmp_path / "c.npz")],
+        capture_output=True,
+        text=True,
+    )
+    assert run.returncode == 2
+    assert run.stderr.strip().splitlines() == [
+        "cclearn: error: kind must be one of 'state_dependent', 'state_independent', "
+        "'selection'; got 'vector_field'."
+    ]
+    assert not (tmp_path / "c.npz").exists()
