@@ -1,11 +1,13 @@
 """A point held on a sphere: constraint rows by angles (eq. (11)) against a vector field.
 
 Run on demand:  python benchmarks/sphere_kinds.py [--seeds 5] [--trajectories 30 150]
+    [--n-basis 16] [--cases 0 1 2 3] [--kinds state_dependent vector_field]
 
 ``make_point_on_surface(surface="sphere")``: the constraint is the radial unit vector
 x / ‖x‖, which turns through every direction over the data. Each kind (``"state_dependent"``,
 angles θ(x) = W β(x); ``"vector_field"``, rows ∝ W β(x)) is fitted with 16 RBFs and linear
-features (so that the field can hold x / ‖x‖ exactly) in four ways:
+features (so that the field can hold x / ‖x‖ exactly; ``--n-basis`` sets step 1's basis
+only) in four ways (``--cases`` picks some):
 
 * on the true components u_ns and u_ts, S fixed to 1 (``ConstraintModel``): can the kind
   represent the constraint at all;
@@ -32,7 +34,7 @@ KINDS = ("state_dependent", "vector_field")
 CASES = ("true u_ns, S = 1", "true u_ns, S chosen", "from u, refine=auto", "from u, refine=rank")
 
 
-def _fit(case: str, kind: str, data, seed: int):
+def _fit(case: str, kind: str, data, seed: int, n_basis: int):
     if case.startswith("true"):
         fixed = 1 if case.endswith("S = 1") else None
         model = ConstraintModel(
@@ -41,7 +43,13 @@ def _fit(case: str, kind: str, data, seed: int):
         return model.fit(data.X, data.U_ns, data.U_ts)
     refine = "rank" if case.endswith("rank") else "auto"
     model = ProjectionLearner(
-        kind, 16, linear_features=True, refine=refine, task_weight="auto", random_state=seed
+        kind,
+        n_basis,
+        constraint_basis=16,
+        linear_features=True,
+        refine=refine,
+        task_weight="auto",
+        random_state=seed,
     )
     return model.fit(data.X, data.U)
 
@@ -50,12 +58,16 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=5)
     parser.add_argument("--trajectories", type=int, nargs="+", default=[30, 150])
+    parser.add_argument("--n-basis", type=int, default=16)
+    parser.add_argument("--cases", type=int, nargs="+", help="indices into CASES (default all)")
+    parser.add_argument("--kinds", nargs="+", choices=KINDS, default=list(KINDS))
     args = parser.parse_args()
+    cases = CASES if args.cases is None else [CASES[i] for i in args.cases]
     warnings.simplefilter("ignore")
     print("| case | kind | trajectories | S = 1 | NPPE median | NPPE max | s per fit |")
     print("|---|---|---|---|---|---|---|")
-    for case in CASES:
-        for kind in KINDS:
+    for case in cases:
+        for kind in args.kinds:
             for n_trajectories in args.trajectories:
                 found, errors, started = [], [], time.perf_counter()
                 for seed in range(args.seeds):
@@ -63,7 +75,7 @@ def main() -> None:
                     test = make_point_on_surface(
                         n_trajectories, 3, "sphere", random_state=seed + 1000
                     )
-                    model = _fit(case, kind, data, seed)
+                    model = _fit(case, kind, data, seed, args.n_basis)
                     found.append(int(model.n_constraints_))
                     N = model.predict_projection(test.X)
                     errors.append(metrics.nppe(test.N, N, test.Pi, test.U))
