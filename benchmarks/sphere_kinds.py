@@ -1,19 +1,24 @@
 """A point held on a sphere: constraint rows by angles (eq. (11)) against a vector field.
 
 Run on demand:  python benchmarks/sphere_kinds.py [--seeds 5] [--trajectories 30 150]
-    [--n-basis 16] [--cases 0 1 2 3] [--kinds state_dependent vector_field]
+    [--n-basis 16] [--cases 0 1 2 3 4] [--kinds state_dependent vector_field]
 
 ``make_point_on_surface(surface="sphere")``: the constraint is the radial unit vector
 x / ‖x‖, which turns through every direction over the data. Each kind (``"state_dependent"``,
 angles θ(x) = W β(x); ``"vector_field"``, rows ∝ W β(x)) is fitted with 16 RBFs and linear
 features (so that the field can hold x / ‖x‖ exactly; ``--n-basis`` sets step 1's basis
-only) in four ways (``--cases`` picks some):
+only) in five ways (``--cases`` picks some):
 
 * on the true components u_ns and u_ts, S fixed to 1 (``ConstraintModel``): can the kind
   represent the constraint at all;
 * the same with S chosen by Algorithm 1's rule;
 * the whole method from u alone (``ProjectionLearner``, default ``refine="auto"``);
-* the same with S chosen by the refinement (``refine="rank"``).
+* the same with S chosen by the refinement (``refine="rank"``);
+* the same with affine rows (one RBF, i.e. the constant, and x: step 2 given as
+  ``ConstraintModel(kind, 1, linear_features=True)``) and the refinement measuring Ñ u
+  against 200 RBFs of its own (``refine_basis=200``): with step 1's basis the
+  refinement's criterion is lower at wrong rows than at the true one
+  (``benchmarks/sphere_refine_basis.py``).
 
 Prints, per case, the share of fits with S = 1 and the median and largest NPPE on test
 data from another seed (the same sphere; NPPE judges Ñ only, so another policy is fine).
@@ -31,7 +36,13 @@ from cclearn import ConstraintModel, ProjectionLearner, metrics
 from cclearn.systems import make_point_on_surface
 
 KINDS = ("state_dependent", "vector_field")
-CASES = ("true u_ns, S = 1", "true u_ns, S chosen", "from u, refine=auto", "from u, refine=rank")
+CASES = (
+    "true u_ns, S = 1",
+    "true u_ns, S chosen",
+    "from u, refine=auto",
+    "from u, refine=rank",
+    "from u, refine=rank, affine rows, refine_basis=200",
+)
 
 
 def _fit(case: str, kind: str, data, seed: int, n_basis: int):
@@ -41,6 +52,17 @@ def _fit(case: str, kind: str, data, seed: int, n_basis: int):
             kind, 16, linear_features=True, n_constraints=fixed, random_state=seed
         )
         return model.fit(data.X, data.U_ns, data.U_ts)
+    if case.endswith("refine_basis=200"):
+        model = ProjectionLearner(
+            n_basis=n_basis,
+            linear_features=True,
+            refine="rank",
+            refine_basis=200,
+            task_weight="auto",
+            constraint=ConstraintModel(kind, 1, linear_features=True),
+            random_state=seed,
+        )
+        return model.fit(data.X, data.U)
     refine = "rank" if case.endswith("rank") else "auto"
     model = ProjectionLearner(
         kind,

@@ -15,6 +15,7 @@ from numpy.testing import assert_array_equal
 
 import cclearn
 from cclearn import ClosedFormConstraint, ConstraintModel, ProjectionLearner, metrics
+from cclearn._refine import rbf_smooth_functions
 from cclearn._tabular import write_columns
 from cclearn.systems import make_point_on_surface
 
@@ -88,3 +89,46 @@ def test_the_command_line_fits_a_field_and_refuses_it_in_closed_form(tmp_path):
         "'selection'; got 'vector_field'."
     ]
     assert not (tmp_path / "c.npz").exists()
+
+
+@pytest.mark.parametrize("seed", [0, 2, 3])
+def test_affine_field_rows_refined_against_a_rich_basis_find_the_sphere_from_u_alone(seed):
+    """The recipe of benchmarks/sphere_kinds.py (measured on 30 trajectories, seeds 0–4:
+    S = 1 in 5 of 5, NPPE 0.008–0.15; with step 1's basis, NPPE median 0.29)."""
+    train, test = _sphere(seed, n_trajectories=30)
+    model = ProjectionLearner(
+        linear_features=True,
+        refine="rank",
+        refine_basis=200,
+        task_weight="auto",
+        constraint=ConstraintModel("vector_field", 1, linear_features=True),
+        random_state=seed,
+    ).fit(train.X, train.U)
+    assert model.n_constraints_ == 1
+    assert model.refinement_["smooth_basis"] == 200
+    assert metrics.nppe(test.N, model.predict_projection(test.X), test.Pi, test.U) < 0.05
+
+
+def test_refine_basis_leaves_step_1_as_it_was_and_is_validated(tmp_path):
+    train, test = _sphere(1, n_trajectories=10)
+    options = dict(n_basis=8, n_constraints=1, random_state=0)
+    plain = ProjectionLearner(refine=False, **options).fit(train.X, train.U)
+    model = ProjectionLearner(refine_basis=30, **options).fit(train.X, train.U)
+    assert_array_equal(model.null_space_.weights_, plain.null_space_.weights_)
+    assert model.refinement_["smooth_basis"] == 30
+    model.save(tmp_path / "m.npz")
+    again = cclearn.load(tmp_path / "m.npz")
+    assert again.refine_basis == 30
+    assert_array_equal(again.predict_projection(test.X), model.predict_projection(test.X))
+    for bad in (0, -3, 2.5, "many", True):
+        with pytest.raises(ValueError, match="refine_basis"):
+            ProjectionLearner(refine_basis=bad, **options).fit(train.X, train.U)
+
+
+def test_rbf_smooth_functions_are_orthonormal_and_span_the_features():
+    train, _ = _sphere(0, n_trajectories=10)
+    smooth = rbf_smooth_functions(train.X, 20, True, 0)
+    assert smooth.shape[0] == len(train.X) and smooth.shape[1] <= 23
+    assert np.allclose(smooth.T @ smooth, np.eye(smooth.shape[1]), atol=1e-10)
+    # x itself (a linear feature) lies in the span
+    assert np.allclose(smooth @ (smooth.T @ train.X), train.X, atol=1e-8)

@@ -28,7 +28,14 @@ from ._constraints import ConstraintModel
 from ._null_space import NullSpaceComponent, _candidates
 from ._persistence import persist_state, restore_state
 from ._refine import REFINABLE_KINDS, refine_rank, refine_with_null_space
-from ._validation import check_actions, check_choice, check_matrix, check_same_rows, make_rng
+from ._validation import (
+    check_actions,
+    check_choice,
+    check_matrix,
+    check_positive_int,
+    check_same_rows,
+    make_rng,
+)
 
 __all__ = [
     "METHODS",
@@ -119,6 +126,14 @@ default="state_dependent"
         ``docs/guides/arms.md``); with ``n_constraints`` given it is ``True``. Not the
         default: on the paper's three-link arm it lost S in 1 of 10 learn-α trials
         (``benchmarks/refine_rank_paper.py``).
+    refine_basis : int or None, default=None
+        The smooth functions the refinement measures Ñ u against: None takes step 1's
+        basis (at the rank step 1 chose; then ũ_ns is re-estimated in it); a number
+        takes that many RBFs of their own (with x appended when ``linear_features``),
+        and step 1 is left as it is. Where step 1's basis cannot fit the null-space
+        motion much better than the task motion is large, the refinement's criterion is
+        lower at wrong rows than at the true one; a richer basis puts its minimum back at
+        the truth (on a whole sphere: 200 functions, ``benchmarks/sphere_kinds.py``).
     null_space : NullSpaceComponent or None, default=None
         Step 1 as an unfitted estimator, whose every parameter is then reachable as
         ``null_space__<name>``; None builds it from ``n_basis``, ``linear_features``,
@@ -197,6 +212,7 @@ default="state_dependent"
         random_state=None,
         method: str = "iterative",
         refine: str | bool = "auto",
+        refine_basis: int | None = None,
         null_space: NullSpaceComponent | None = None,
         constraint: ConstraintModel | ClosedFormConstraint | None = None,
     ):
@@ -215,6 +231,7 @@ default="state_dependent"
         self.random_state = random_state
         self.method = method
         self.refine = refine
+        self.refine_basis = refine_basis
         self.null_space = null_space
         self.constraint = constraint
 
@@ -346,6 +363,8 @@ default="state_dependent"
         # parameters of step 2 are checked before the (longer) step 1 runs
         constraint._check_params()
         refine = self._refines(constraint)
+        if self.refine_basis is not None:
+            check_positive_int(self.refine_basis, "refine_basis")
         _log.info("step 1: null-space component u_ns, eq. (5) (%d samples)", X.shape[0])
         null_space.fit(X, U)
         if self.constraint is None:  # step 2's basis follows step 1's choice
@@ -400,7 +419,13 @@ default="state_dependent"
             result = self._refine_rank(X, U)
         else:
             result = refine_with_null_space(
-                self.constraint_, self.null_space_, X, U, random_state=self.random_state
+                self.constraint_,
+                self.null_space_,
+                X,
+                U,
+                random_state=self.random_state,
+                smooth_basis=self.refine_basis,
+                linear_features=self.linear_features,
             )
         self.refinement_ = None  # no constraint: Ñ = I, nothing to refine
         if result is not None:
@@ -416,6 +441,8 @@ default="state_dependent"
                     None if result.basis_costs is None else result.basis_costs.tolist()
                 ),
             }
+            if self.refine_basis is not None:  # RBFs of its own; step 1 left as it was
+                self.refinement_["smooth_basis"] = int(self.refine_basis)
             if result.rank_costs is not None:
                 self.refinement_["rank_costs"] = result.rank_costs.tolist()
                 self.refinement_["rank_energies"] = result.rank_energies.tolist()
@@ -433,7 +460,14 @@ default="state_dependent"
             _log.info("step 2 again with all %d vectors, for the choice of S", most)
             full = clone(step2).set_params(n_constraints=most).fit(X, U_ns, U_ts)
         constraint, result = refine_rank(
-            full, self.null_space_, X, U, random_state=self.random_state, basis_from=step2
+            full,
+            self.null_space_,
+            X,
+            U,
+            random_state=self.random_state,
+            basis_from=step2,
+            smooth_basis=self.refine_basis,
+            linear_features=self.linear_features,
         )
         constraint.identifiability_ = step2.identifiability_
         self.constraint_ = constraint

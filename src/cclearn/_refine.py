@@ -51,6 +51,7 @@ from numpy.typing import NDArray
 from scipy.linalg.blas import dsyrk
 from scipy.optimize import least_squares
 
+from ._basis import RadialBasis
 from ._directions import selection_rows
 from ._hypersphere import unit_vector, unit_vector_jacobian
 from ._kinds import call_jacobian
@@ -72,6 +73,7 @@ __all__ = [
     "first_rows",
     "non_smooth_shares",
     "rank_by_refinement",
+    "rbf_smooth_functions",
     "refine_constraint",
     "refine_rank",
     "held_out_error",
@@ -364,7 +366,15 @@ def _choose_basis(null_space, costs) -> int:
 
 
 def refine_with_null_space(
-    constraint, null_space, X, U, random_state=None, *, update_null_space: bool = True
+    constraint,
+    null_space,
+    X,
+    U,
+    random_state=None,
+    *,
+    update_null_space: bool = True,
+    smooth_basis: int | None = None,
+    linear_features: bool = False,
 ) -> Refinement | None:
     """Refine ``constraint`` with the smooth basis of a fitted step 1, in place.
 
@@ -389,6 +399,12 @@ def refine_with_null_space(
         Draws the subset, when there are more rows than :data:`REFINE_SAMPLES`.
     update_null_space : bool, default=True
         Replace ``null_space.weights_`` by the refined ũ_ns.
+    smooth_basis : int or None, default=None
+        Instead of step 1's basis, measure Ñ u against this many RBFs of their own
+        (:func:`rbf_smooth_functions`, with x appended when ``linear_features``); step 1
+        is then left as it is (``update_null_space`` has no effect).
+    linear_features : bool, default=False
+        With ``smooth_basis``: append x to those RBFs.
 
     Returns
     -------
@@ -402,6 +418,9 @@ def refine_with_null_space(
     # (the SVD of the smooth basis differed in its last bits between 1 and 2 threads
     # with NumPy 1.24's OpenBLAS)
     with single_threaded_blas():
+        if smooth_basis is not None:
+            smooth = rbf_smooth_functions(X, smooth_basis, linear_features, random_state)
+            return refine_constraint(constraint, X, U, smooth)
         spectral, k, costs, choice = _smooth_functions(null_space, constraint, X, U)
         result = refine_constraint(constraint, X, U, spectral.left[:, :k])
     _finish(result, null_space, spectral, costs, choice, update_null_space)
@@ -414,6 +433,22 @@ def _refinement_rows(X, U, random_state):
         return X, U
     rows = np.sort(make_rng(random_state).choice(len(X), REFINE_SAMPLES, replace=False))
     return X[rows], U[rows]
+
+
+def rbf_smooth_functions(X, n_basis: int, linear_features: bool, random_state):
+    """Orthonormal columns spanning ``n_basis`` normalised RBFs on X (k-means centres,
+    with x appended when ``linear_features``): smooth functions of the refinement chosen
+    by their number instead of taken from step 1 (``ProjectionLearner(refine_basis=…)``).
+
+    Returns
+    -------
+    ndarray of shape (n_samples, k)
+        The left singular vectors whose singular values exceed 1e-10 times the largest.
+    """
+    basis = RadialBasis(min(n_basis, len(X)), linear_features=linear_features)
+    features = basis.fit(X, make_rng(random_state)).transform(X)
+    left, values, _ = np.linalg.svd(features, full_matrices=False)
+    return left[:, values > 1e-10 * values[0]]
 
 
 def _smooth_functions(null_space, basis_from, X, U):
@@ -466,6 +501,8 @@ def refine_rank(
     random_state=None,
     basis_from=None,
     update_null_space: bool = True,
+    smooth_basis: int | None = None,
+    linear_features: bool = False,
 ):
     """Choose S with the refinement's criterion (beyond the paper; see the module notes).
 
@@ -502,6 +539,9 @@ def refine_rank(
         :func:`refine_with_null_space`); None keeps step 1's basis.
     update_null_space : bool, default=True
         Replace ``null_space.weights_`` by the refined ũ_ns of the S chosen.
+    smooth_basis, linear_features
+        As in :func:`refine_with_null_space`: RBFs of their own instead of step 1's
+        basis (step 1 is then left as it is).
 
     Returns
     -------
@@ -518,6 +558,9 @@ def refine_rank(
             raise ValueError(f"{name} must be a finite number >= 0; got {value!r}.")
     X, U = _refinement_rows(X, U, random_state)
     with single_threaded_blas():
+        if smooth_basis is not None:
+            smooth = rbf_smooth_functions(X, smooth_basis, linear_features, random_state)
+            return rank_by_refinement(full, X, U, smooth, share, tol)
         spectral, k, costs, choice = _smooth_functions(null_space, basis_from, X, U)
         kept, result = rank_by_refinement(full, X, U, spectral.left[:, :k], share, tol)
     _finish(result, null_space, spectral, costs, choice, update_null_space)
