@@ -15,6 +15,7 @@ from numpy.testing import assert_array_equal
 
 import cclearn
 from cclearn import ClosedFormConstraint, ConstraintModel, ProjectionLearner, metrics
+from cclearn._basis import RadialBasis
 from cclearn._refine import rbf_smooth_functions
 from cclearn._tabular import write_columns
 from cclearn.systems import make_point_on_surface
@@ -94,7 +95,7 @@ def test_the_command_line_fits_a_field_and_refuses_it_in_closed_form(tmp_path):
 @pytest.mark.parametrize("seed", [0, 2, 3])
 def test_affine_field_rows_refined_against_a_rich_basis_find_the_sphere_from_u_alone(seed):
     """The recipe of benchmarks/sphere_kinds.py (measured on 30 trajectories, seeds 0–4:
-    S = 1 in 5 of 5, NPPE 0.008–0.15; with step 1's basis, NPPE median 0.29)."""
+    S = 1 in 5 of 5, NPPE 1.7e-4–5e-3; with step 1's basis, NPPE median 0.29)."""
     train, test = _sphere(seed, n_trajectories=30)
     model = ProjectionLearner(
         linear_features=True,
@@ -106,7 +107,7 @@ def test_affine_field_rows_refined_against_a_rich_basis_find_the_sphere_from_u_a
     ).fit(train.X, train.U)
     assert model.n_constraints_ == 1
     assert model.refinement_["smooth_basis"] == 200
-    assert metrics.nppe(test.N, model.predict_projection(test.X), test.Pi, test.U) < 0.05
+    assert metrics.nppe(test.N, model.predict_projection(test.X), test.Pi, test.U) < 0.01
 
 
 def test_refine_basis_leaves_step_1_as_it_was_and_is_validated(tmp_path):
@@ -125,10 +126,15 @@ def test_refine_basis_leaves_step_1_as_it_was_and_is_validated(tmp_path):
             ProjectionLearner(refine_basis=bad, **options).fit(train.X, train.U)
 
 
-def test_rbf_smooth_functions_are_orthonormal_and_span_the_features():
-    train, _ = _sphere(0, n_trajectories=10)
-    smooth = rbf_smooth_functions(train.X, 20, True, 0)
-    assert smooth.shape[0] == len(train.X) and smooth.shape[1] <= 23
+def test_rbf_smooth_functions_are_orthonormal_and_keep_every_direction():
+    train, _ = _sphere(0, n_trajectories=40)
+    smooth = rbf_smooth_functions(train.X, 200, True, 0)
     assert np.allclose(smooth.T @ smooth, np.eye(smooth.shape[1]), atol=1e-10)
     # x itself (a linear feature) lies in the span
     assert np.allclose(smooth @ (smooth.T @ train.X), train.X, atol=1e-8)
+    # at the usual width 200 RBFs span far fewer directions; the narrower kernels keep all
+    wide = RadialBasis(200, linear_features=True)
+    wide.fit(train.X, np.random.default_rng(0))
+    values = np.linalg.svd(wide.transform(train.X), compute_uv=False)
+    assert np.sum(values > 1e-10 * values[0]) < 180
+    assert smooth.shape[1] == 203

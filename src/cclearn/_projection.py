@@ -129,11 +129,13 @@ default="state_dependent"
     refine_basis : int or None, default=None
         The smooth functions the refinement measures Ñ u against: None takes step 1's
         basis (at the rank step 1 chose; then ũ_ns is re-estimated in it); a number
-        takes that many RBFs of their own (with x appended when ``linear_features``),
-        and step 1 is left as it is. Where step 1's basis cannot fit the null-space
-        motion much better than the task motion is large, the refinement's criterion is
-        lower at wrong rows than at the true one; a richer basis puts its minimum back at
-        the truth (on a whole sphere: 200 functions, ``benchmarks/sphere_kinds.py``).
+        takes that many RBFs of their own (with x appended when ``linear_features``;
+        the widest kernels whose span keeps every direction,
+        :func:`cclearn._refine.rbf_smooth_functions`), and step 1 is left as it is. Where
+        step 1's basis cannot fit the null-space motion much better than the task motion
+        is large, the refinement's criterion is lower at wrong rows than at the true one;
+        a richer basis puts its minimum back at the truth (on a whole sphere: 200
+        functions, ``benchmarks/sphere_kinds.py``).
     null_space : NullSpaceComponent or None, default=None
         Step 1 as an unfitted estimator, whose every parameter is then reachable as
         ``null_space__<name>``; None builds it from ``n_basis``, ``linear_features``,

@@ -69,6 +69,7 @@ __all__ = [
     "RANK_TOL",
     "REFINABLE_KINDS",
     "REFINE_SAMPLES",
+    "SMOOTH_WIDTHS",
     "Refinement",
     "first_rows",
     "non_smooth_shares",
@@ -435,20 +436,41 @@ def _refinement_rows(X, U, random_state):
     return X[rows], U[rows]
 
 
+#: Kernel widths tried by :func:`rbf_smooth_functions`, widest first (multiples of the
+#: mean distance between centres).
+SMOOTH_WIDTHS = (1.0, 0.5**0.5, 0.5, 0.5**1.5, 0.25)
+
+
 def rbf_smooth_functions(X, n_basis: int, linear_features: bool, random_state):
     """Orthonormal columns spanning ``n_basis`` normalised RBFs on X (k-means centres,
     with x appended when ``linear_features``): smooth functions of the refinement chosen
     by their number instead of taken from step 1 (``ProjectionLearner(refine_basis=…)``).
+
+    The kernels are the widest of :data:`SMOOTH_WIDTHS` whose features keep every
+    direction (singular values above 1e-10 times the largest): at the usual width many
+    RBFs are nearly collinear (on a whole sphere, 200 of them with x span only 124
+    directions, against all 203 at half the width), and a direction lost is a function
+    the criterion cannot use (``benchmarks/sphere_kinds.py``).
 
     Returns
     -------
     ndarray of shape (n_samples, k)
         The left singular vectors whose singular values exceed 1e-10 times the largest.
     """
-    basis = RadialBasis(min(n_basis, len(X)), linear_features=linear_features)
-    features = basis.fit(X, make_rng(random_state)).transform(X)
-    left, values, _ = np.linalg.svd(features, full_matrices=False)
-    return left[:, values > 1e-10 * values[0]]
+    n_basis = min(n_basis, len(X))
+    centres = RadialBasis(n_basis).fit(X, make_rng(random_state)).centres
+    best = None
+    for width in SMOOTH_WIDTHS:
+        basis = RadialBasis(n_basis, width_scale=width, linear_features=linear_features)
+        basis.set_params(centres, None, X)
+        features = basis.transform(X)
+        left, values, _ = np.linalg.svd(features, full_matrices=False)
+        smooth = left[:, values > 1e-10 * values[0]]
+        if best is None or smooth.shape[1] > best.shape[1]:
+            best = smooth
+        if smooth.shape[1] == min(features.shape):
+            break
+    return best
 
 
 def _smooth_functions(null_space, basis_from, X, U):
