@@ -11,6 +11,7 @@ import sys
 
 import numpy as np
 import pytest
+from conftest import outputs_by_thread_count
 from numpy.testing import assert_array_equal
 
 import cclearn
@@ -138,3 +139,21 @@ def test_rbf_smooth_functions_are_orthonormal_and_keep_every_direction():
     values = np.linalg.svd(wide.transform(train.X), compute_uv=False)
     assert np.sum(values > 1e-10 * values[0]) < 180
     assert smooth.shape[1] == 203
+
+
+_THREAD_SCRIPT = """
+import sys
+from cclearn import ConstraintModel, ProjectionLearner
+from cclearn.systems import make_point_on_surface
+data = make_point_on_surface(15, 3, "sphere", random_state=2)
+model = ProjectionLearner(
+    linear_features=True, task_weight="auto", refine="rank", refine_basis=60,
+    constraint=ConstraintModel("vector_field", 1, linear_features=True), random_state=4,
+).fit(data.X, data.U)
+sys.stdout.write(str(model.n_constraints_) + model.predict_projection(data.X).tobytes().hex())
+"""
+
+
+def test_the_sphere_recipe_gives_the_same_model_whatever_the_thread_count():
+    outputs = outputs_by_thread_count(_THREAD_SCRIPT)
+    assert outputs[0] == outputs[1] and outputs[0][:1].isdigit()
