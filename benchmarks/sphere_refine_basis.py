@@ -2,7 +2,7 @@
 it must run, for the true constraint to be its minimum and to be reached.
 
 Run on demand:  python benchmarks/sphere_refine_basis.py [--seeds 4] [--trajectories 150]
-    [--sizes 16 50 100 200] [--iterations 20 200] [--continuation]
+    [--sizes 16 50 100 200] [--iterations 20 200] [--continuation] [--directions]
 
 For each seed: step 1 (``NullSpaceComponent(16, linear_features=True,
 task_weight="auto")``) and step 2 (``ConstraintModel("vector_field", 16,
@@ -14,7 +14,10 @@ the refined row's NPPE on test data and its criterion E = Σ‖(I − Z Zᵀ) Ñ
 beside E at the row fitted to the true components (the true normal to rounding): where
 E(true) is the lower, the criterion is right and only the search falls short. With
 ``--continuation`` each seed's row is refined against the sizes in turn (each stage
-starting where the last ended, capped at the first of ``--iterations``).
+starting where the last ended, capped at the first of ``--iterations``). With
+``--directions`` it prints instead, per size, how many directions the RBFs (with x) span
+at each width of ``cclearn._refine.SMOOTH_WIDTHS`` (singular values above 1e-10 times the
+largest), on the first seed's data.
 """
 
 from __future__ import annotations
@@ -38,6 +41,22 @@ def _criterion(model, X, U, smooth) -> float:
     return float(np.sum(rest**2) / np.sum(U**2))
 
 
+def _print_directions(args) -> None:
+    data = make_point_on_surface(args.trajectories, 3, "sphere", random_state=0)
+    widths = refine_module.SMOOTH_WIDTHS
+    print("| M | " + " | ".join(f"width {w:.3g}" for w in widths) + " |")
+    print("|---|" + "---|" * len(widths))
+    for size in args.sizes:
+        centres = RadialBasis(size).fit(data.X, np.random.default_rng(0)).centres
+        cells = []
+        for width in widths:
+            basis = RadialBasis(size, width_scale=width, linear_features=True)
+            basis.set_params(centres, None, data.X)
+            values = np.linalg.svd(basis.transform(data.X), compute_uv=False)
+            cells.append(f"{int(np.sum(values > 1e-10 * values[0]))} of {size + 3}")
+        print(f"| {size} | " + " | ".join(cells) + " |")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=4)
@@ -45,8 +64,12 @@ def main() -> None:
     parser.add_argument("--sizes", type=int, nargs="+", default=[16, 50, 100, 200])
     parser.add_argument("--iterations", type=int, nargs="+", default=[20, 200])
     parser.add_argument("--continuation", action="store_true")
+    parser.add_argument("--directions", action="store_true")
     args = parser.parse_args()
     warnings.simplefilter("ignore")
+    if args.directions:
+        _print_directions(args)
+        return
     print("| seed | step 2 NPPE | M | cap | iterations | NPPE | E | E at the true row |")
     print("|---|---|---|---|---|---|---|---|")
     default_cap = refine_module._MAX_ITER
