@@ -2,8 +2,10 @@
 
 Run on demand:  python benchmarks/sphere_kinds.py [--seeds 5] [--trajectories 30 150]
     [--n-basis 16] [--cases 0 1 2 3 4] [--kinds state_dependent vector_field]
+    [--n-action 3]
 
-``make_point_on_surface(surface="sphere")``: the constraint is the radial unit vector
+``make_point_on_surface(surface="sphere")`` in R^Q (``--n-action``, default 3): the
+constraint is the radial unit vector
 x / ‖x‖, which turns through every direction over the data. Each kind (``"state_dependent"``,
 angles θ(x) = W β(x); ``"vector_field"``, rows ∝ W β(x)) is fitted with 16 RBFs and linear
 features (so that the field can hold x / ‖x‖ exactly; ``--n-basis`` sets step 1's basis
@@ -83,6 +85,7 @@ def main() -> None:
     parser.add_argument("--n-basis", type=int, default=16)
     parser.add_argument("--cases", type=int, nargs="+", help="indices into CASES (default all)")
     parser.add_argument("--kinds", nargs="+", choices=KINDS, default=list(KINDS))
+    parser.add_argument("--n-action", type=int, default=3)
     args = parser.parse_args()
     cases = CASES if args.cases is None else [CASES[i] for i in args.cases]
     warnings.simplefilter("ignore")
@@ -93,9 +96,11 @@ def main() -> None:
             for n_trajectories in args.trajectories:
                 found, errors, started = [], [], time.perf_counter()
                 for seed in range(args.seeds):
-                    data = make_point_on_surface(n_trajectories, 3, "sphere", random_state=seed)
+                    data = make_point_on_surface(
+                        n_trajectories, args.n_action, "sphere", random_state=seed
+                    )
                     test = make_point_on_surface(
-                        n_trajectories, 3, "sphere", random_state=seed + 1000
+                        n_trajectories, args.n_action, "sphere", random_state=seed + 1000
                     )
                     model = _fit(case, kind, data, seed, args.n_basis)
                     found.append(int(model.n_constraints_))
