@@ -183,6 +183,8 @@ def _angle_problem(constraint, X, U, smooth):
         n, q = U.shape
         # θ_s,d(x_n) of every row at once: one product with the stacked weights
         angles = (features @ weights.T).reshape(n, n_rows, n_angles)
+        # the kind's own maps (cclearn._kinds) use other products for the angles; these
+        # are kept so that refined angle rows stay bit for bit what they were
         if field:  # a_s = R_s v_s(x), v_s = W_s β(x): ∂a_s/∂v_s = R_s
             raw = np.stack([angles[:, s] @ frames[s].T for s in range(n_rows)], 2)
             d_raw = np.broadcast_to(frames[:, None], (n_rows, n, q, n_angles))
@@ -449,7 +451,8 @@ def rbf_smooth_functions(X, n_basis: int, linear_features: bool, random_state):
     The kernels are the widest of :data:`SMOOTH_WIDTHS` whose features keep every
     direction (singular values above 1e-10 times the largest): at the usual width many
     RBFs are nearly collinear (on a whole sphere, 200 of them with x span only 124
-    directions, against all 203 at half the width), and a direction lost is a function
+    directions, against all 203 at half the width: ``python
+    benchmarks/sphere_refine_basis.py --directions``), and a direction lost is a function
     the criterion cannot use (``benchmarks/sphere_kinds.py``).
 
     Returns
