@@ -8,6 +8,7 @@ are rounded to two or three digits; a value that moved more than that is out of 
 """
 
 import re
+import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -23,7 +24,9 @@ PRINT_COMMENT = re.compile(rf"^\s*print\(.*#\s*(?P<value>{NUMBER})(?![\w.])")
 
 
 def python_blocks(path: Path) -> list[str]:
-    return re.findall(r"```python\n(.*?)```", path.read_text(encoding="utf-8"), re.S)
+    """The ```python blocks of a file, dedented (a block inside a list item is indented)."""
+    blocks = re.findall(r"```python\n(.*?)```", path.read_text(encoding="utf-8"), re.S)
+    return [textwrap.dedent(block) for block in blocks]
 
 
 BLOCKS = [
@@ -56,15 +59,16 @@ def test_commented_values_are_read():
     ids=[f"{path.relative_to(ROOT)}-{index + 1}" for path, index, _ in BLOCKS],
 )
 def test_example_runs(path, index, block, tmp_path, monkeypatch):
+    name = f"{path.relative_to(ROOT)} example {index + 1}"
+    code = compile(block, name, "exec")  # even a block that is not run must be valid Python
     if "not run by the tests" in block.splitlines()[0]:
-        pytest.skip("the example says it needs what this machine has not (e.g. SLURM)")
+        pytest.skip("the example says it is not run by the tests (needs SLURM, or your data)")
     monkeypatch.chdir(tmp_path)  # examples save model files in the working folder
     if "import pandas" in block:
         pytest.importorskip("pandas")  # a test dependency, not a dependency of cclearn
     printed: list[tuple] = []
     namespace = {"print": lambda *args, **kwargs: printed.append(args)}
-    name = f"{path.relative_to(ROOT)} example {index + 1}"
-    exec(compile(block, name, "exec"), namespace)
+    exec(code, namespace)
     expected = commented_values(block)
     if not any(value is not None for value in expected):
         return
