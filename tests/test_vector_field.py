@@ -157,3 +157,44 @@ sys.stdout.write(str(model.n_constraints_) + model.predict_projection(data.X).to
 def test_the_sphere_recipe_gives_the_same_model_whatever_the_thread_count():
     outputs = outputs_by_thread_count(_THREAD_SCRIPT)
     assert outputs[0] == outputs[1] and outputs[0][:1].isdigit()
+
+
+def test_the_command_line_runs_the_sphere_recipe_as_the_python_one(tmp_path):
+    train, test = _sphere(2, n_trajectories=15)
+    data = tmp_path / "sphere.csv"
+    write_columns(data, ["x", "y", "z", "vx", "vy", "vz"], np.hstack([train.X, train.U]))
+    command = [sys.executable, "-m", "cclearn.cli", "fit", str(data), "--states", "x,y,z"]
+    command += ["--actions", "vx,vy,vz", "--kind", "vector_field", "--constraint-basis", "1"]
+    command += ["--linear-features", "--refine", "rank", "--task-weight", "auto"]
+    command += ["--refine-basis", "60", "--seed", "4", "--out", str(tmp_path / "m.npz")]
+    run = subprocess.run(command, capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
+    saved = cclearn.load(tmp_path / "m.npz")
+    model = ProjectionLearner(
+        linear_features=True,
+        task_weight="auto",
+        refine="rank",
+        refine_basis=60,
+        constraint=ConstraintModel("vector_field", 1, linear_features=True),
+        random_state=4,
+    ).fit(train.X, train.U)
+    assert saved.refinement_["smooth_basis"] == 60 and saved.constraint_.linear_features
+    assert saved.n_constraints_ == model.n_constraints_
+    assert_array_equal(saved.predict_projection(test.X), model.predict_projection(test.X))
+
+
+def test_a_refinement_basis_without_a_refinement_is_refused(tmp_path):
+    train, _ = _sphere(0, n_trajectories=5)
+    with pytest.raises(ValueError, match="refine_basis=30 is the refinement's basis"):
+        ProjectionLearner(n_basis=4, refine=False, refine_basis=30).fit(train.X, train.U)
+    with pytest.raises(ValueError, match="does not refine"):  # the closed form is not refined
+        ProjectionLearner(n_basis=4, method="closed_form", refine_basis=30).fit(train.X, train.U)
+    data = tmp_path / "sphere.csv"
+    write_columns(data, ["x", "y", "z", "vx", "vy", "vz"], np.hstack([train.X, train.U]))
+    base = [sys.executable, "-m", "cclearn.cli", "fit", str(data), "--states", "x,y,z"]
+    base += ["--actions", "vx,vy,vz", "--refine-basis", "30", "--out", str(tmp_path / "m.npz")]
+    for extra in (["--refine", "off"], ["--no-task-part"]):
+        run = subprocess.run(base + extra, capture_output=True, text=True)
+        assert run.returncode == 2, run.stderr
+        assert len(run.stderr.strip().splitlines()) == 1 and "refine" in run.stderr
+        assert not (tmp_path / "m.npz").exists()

@@ -367,6 +367,13 @@ default="state_dependent"
         refine = self._refines(constraint)
         if self.refine_basis is not None:
             check_positive_int(self.refine_basis, "refine_basis")
+            if not refine:
+                raise ValueError(
+                    f"refine_basis={self.refine_basis!r} is the refinement's basis, and "
+                    f"this fit does not refine (refine={self.refine!r} with method="
+                    f"{_method_of(constraint)!r}, kind={constraint.kind!r}); give "
+                    "refine='auto' with the iterative step 2, or leave refine_basis None."
+                )
         _log.info("step 1: null-space component u_ns, eq. (5) (%d samples)", X.shape[0])
         null_space.fit(X, U)
         if self.constraint is None:  # step 2's basis follows step 1's choice

@@ -29,6 +29,7 @@ from .._tabular import read_columns
 from ._fit_recording import fit_recording
 from ._progress import Progress
 from ._shared import (
+    CliError,
     OneLineUsage,
     check_folder,
     columns,
@@ -59,13 +60,18 @@ def _is_recording_form(args: Sequence[str]) -> bool:
     return False
 
 
-def _constraint_model(kind, n_basis, n_constraints, method, tol, seed):
-    """Step 2 alone, for actions without a task part (``--no-task-part``)."""
-    if method == "closed_form":
-        return ClosedFormConstraint(
-            kind, n_basis, n_constraints=n_constraints, tol=tol, random_state=seed
-        )
-    return ConstraintModel(kind, n_basis, n_constraints=n_constraints, tol=tol, random_state=seed)
+def _constraint_model(kind, n_basis, n_constraints, method, tol, seed, linear_features=False):
+    """Step 2: fitted alone for actions without a task part (``--no-task-part``), or
+    given to the ProjectionLearner (``--linear-features``, which step 2 needs too)."""
+    step2 = ClosedFormConstraint if method == "closed_form" else ConstraintModel
+    return step2(
+        kind,
+        n_basis,
+        n_constraints=n_constraints,
+        tol=tol,
+        linear_features=linear_features,
+        random_state=seed,
+    )
 
 
 class FitCommand(OneLineUsage):
@@ -146,6 +152,31 @@ def _task_weight(value: str) -> float | str:
     "null spaces of two or more dimensions, where step 1's component shrinks), 'off' is "
     "the paper's method.",
 )
+@click.option(
+    "--constraint-basis",
+    type=click.IntRange(min=1),
+    default=None,
+    metavar="M",
+    help="Radial basis functions of step 2's constraint (default: --n-basis).",
+)
+@click.option(
+    "--linear-features",
+    is_flag=True,
+    help="Append the state x to the radial basis functions of every step (step 1, step "
+    "2's constraint and the refinement): for constraints whose normal is close to an "
+    "affine function of x, such as the points of a sphere or another quadric.",
+)
+@click.option(
+    "--refine-basis",
+    type=click.IntRange(min=1),
+    default=None,
+    metavar="M",
+    help="The refinement measures N u against M radial basis functions of its own "
+    "instead of step 1's (ProjectionLearner's refine_basis), leaving step 1 as it is. "
+    "For a constraint whose normal turns all the way round (a whole sphere: with "
+    "--kind vector_field --linear-features --constraint-basis 1 --refine rank "
+    "--task-weight auto, M = 200).",
+)
 @quiet_option
 def fit(
     data: Path,
@@ -162,6 +193,9 @@ def fit(
     tol: float,
     task_weight: float | str,
     refine: str,
+    constraint_basis: int | None,
+    linear_features: bool,
+    refine_basis: int | None,
     quiet: bool,
 ) -> None:
     """Fit a model to states and actions in DATA and save it.
@@ -178,21 +212,34 @@ def fit(
     """
     started = time.perf_counter()
     check_folder(model_path)
+    if no_task_part and refine_basis is not None:
+        raise CliError(
+            "--refine-basis needs a task part to refine against; it does not go with "
+            "--no-task-part."
+        )
     X, U = read_columns(data, states, actions, min_rows=2, delimiter=delimiter)
     progress = Progress.for_rows(X.shape[0], quiet, started)
     progress.step(f"read {X.shape[0]} rows from {data}")
     if no_task_part:
-        model = _constraint_model(kind, n_basis, n_constraints, method, tol, seed)
+        model = _constraint_model(
+            kind, constraint_basis or n_basis, n_constraints, method, tol, seed, linear_features
+        )
     else:
+        if linear_features:  # step 2 is given whole: its basis takes x too
+            basis = constraint_basis or n_basis
+            constraint = _constraint_model(kind, basis, n_constraints, method, tol, seed, True)
+            step2 = {"constraint": constraint}
+        else:
+            step2 = {"kind": kind, "n_constraints": n_constraints, "method": method, "tol": tol}
+            step2["constraint_basis"] = constraint_basis
         model = ProjectionLearner(
-            kind=kind,
             n_basis=n_basis,
-            n_constraints=n_constraints,
-            method=method,
-            tol=tol,
+            linear_features=linear_features,
             task_weight=task_weight,
             refine=False if refine == "off" else refine,
+            refine_basis=refine_basis,
             random_state=seed,
+            **step2,
         )
     tic = time.perf_counter()
     with progress.library_steps(), warnings.catch_warnings(record=True) as caught:
