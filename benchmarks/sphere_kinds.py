@@ -2,7 +2,7 @@
 
 Run on demand:  python benchmarks/sphere_kinds.py [--seeds 5] [--trajectories 30 150]
     [--n-basis 16] [--cases 0 1 2 3 4] [--kinds state_dependent vector_field]
-    [--n-action 3]
+    [--n-action 3] [--refine-basis 200]
 
 ``make_point_on_surface(surface="sphere")`` in R^Q (``--n-action``, default 3): the
 constraint is the radial unit vector
@@ -18,7 +18,8 @@ only) in five ways (``--cases`` picks some):
 * the same with S chosen by the refinement (``refine="rank"``);
 * the same with affine rows (one RBF, i.e. the constant, and x: step 2 given as
   ``ConstraintModel(kind, 1, linear_features=True)``) and the refinement measuring Ñ u
-  against 200 RBFs of its own (``refine_basis=200``): with step 1's basis the
+  against 200 RBFs of its own (``refine_basis=200``; ``--refine-basis`` sets the
+  number): with step 1's basis the
   refinement's criterion is lower at wrong rows than at the true one
   (``benchmarks/sphere_refine_basis.py``).
 
@@ -43,23 +44,23 @@ CASES = (
     "true u_ns, S chosen",
     "from u, refine=auto",
     "from u, refine=rank",
-    "from u, refine=rank, affine rows, refine_basis=200",
+    "from u, refine=rank, affine rows, refine_basis=M",
 )
 
 
-def _fit(case: str, kind: str, data, seed: int, n_basis: int):
+def _fit(case: str, kind: str, data, seed: int, n_basis: int, refine_basis: int = 200):
     if case.startswith("true"):
         fixed = 1 if case.endswith("S = 1") else None
         model = ConstraintModel(
             kind, 16, linear_features=True, n_constraints=fixed, random_state=seed
         )
         return model.fit(data.X, data.U_ns, data.U_ts)
-    if case.endswith("refine_basis=200"):
+    if case.endswith("refine_basis=M"):
         model = ProjectionLearner(
             n_basis=n_basis,
             linear_features=True,
             refine="rank",
-            refine_basis=200,
+            refine_basis=refine_basis,
             task_weight="auto",
             constraint=ConstraintModel(kind, 1, linear_features=True),
             random_state=seed,
@@ -86,12 +87,14 @@ def main() -> None:
     parser.add_argument("--cases", type=int, nargs="+", help="indices into CASES (default all)")
     parser.add_argument("--kinds", nargs="+", choices=KINDS, default=list(KINDS))
     parser.add_argument("--n-action", type=int, default=3)
+    parser.add_argument("--refine-basis", type=int, default=200, help="M of the last case")
     args = parser.parse_args()
     cases = CASES if args.cases is None else [CASES[i] for i in args.cases]
     warnings.simplefilter("ignore")
     print("| case | kind | trajectories | S = 1 | NPPE median | NPPE max | s per fit |")
     print("|---|---|---|---|---|---|---|")
     for case in cases:
+        case_name = case.replace("=M", f"={args.refine_basis}")
         for kind in args.kinds:
             for n_trajectories in args.trajectories:
                 found, errors, started = [], [], time.perf_counter()
@@ -102,14 +105,14 @@ def main() -> None:
                     test = make_point_on_surface(
                         n_trajectories, args.n_action, "sphere", random_state=seed + 1000
                     )
-                    model = _fit(case, kind, data, seed, args.n_basis)
+                    model = _fit(case, kind, data, seed, args.n_basis, args.refine_basis)
                     found.append(int(model.n_constraints_))
                     N = model.predict_projection(test.X)
                     errors.append(metrics.nppe(test.N, N, test.Pi, test.U))
                 seconds = (time.perf_counter() - started) / args.seeds
                 right = sum(s == 1 for s in found)
                 print(
-                    f"| {case} | {kind} | {n_trajectories} | {right}/{len(found)} | "
+                    f"| {case_name} | {kind} | {n_trajectories} | {right}/{len(found)} | "
                     f"{np.median(errors):.2g} | {np.max(errors):.2g} | {seconds:.1f} |",
                     flush=True,
                 )
