@@ -149,3 +149,28 @@ def test_wiping_experiment_end_to_end(tmp_path):
             assert variant["path_m"]["mean"] <= variant["max_m"]["mean"] + 1e-12
     first = content["first_trial"]["paths"]
     assert np.shape(first["new_tilt"]["true"]) == (1, 61, 3)
+
+
+def test_the_wiping_guide_quotes_what_the_summary_tool_prints_from_the_results():
+    """docs/guides/wiping.md quotes figures of tools/wiping_summary.py (runaways, the worst
+    trial, a correlation) read from docs/results/wiping.json: both must agree."""
+    import importlib.util
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    spec = importlib.util.spec_from_file_location(
+        "wiping_summary", root / "tools" / "wiping_summary.py"
+    )
+    tool = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(tool)
+    result = json.loads((root / "docs" / "results" / "wiping.json").read_text(encoding="utf-8"))
+    lines = tool.summary(result)
+    guide = (root / "docs" / "guides" / "wiping.md").read_text(encoding="utf-8")
+    guide = " ".join(guide.split())
+    trials = result["trials"]
+    runaway = lines[0].split(" trials ran away")[0].split(": ")[1]  # "1 of 50"
+    assert f"({runaway} on the new tilt for the pooled π̃)" in guide
+    correlation = lines[0].rsplit(" ", 1)[1]
+    assert f"(correlation {correlation};" in guide and f"Over the {trials} trials" in guide
+    low, high = lines[2].rsplit(": ", 1)[1].split(" to ")
+    assert f"means over trials from {low} to {high}" in guide
