@@ -227,7 +227,8 @@ def fit(
     else:
         if linear_features:  # step 2 is given whole: its basis takes x too
             basis = constraint_basis or n_basis
-            constraint = _constraint_model(kind, basis, n_constraints, method, tol, seed, True)
+            # unseeded, so that the learner seeds it from --seed as it seeds its own step 2
+            constraint = _constraint_model(kind, basis, n_constraints, method, tol, None, True)
             step2 = {"constraint": constraint}
         else:
             step2 = {"kind": kind, "n_constraints": n_constraints, "method": method, "tol": tol}
