@@ -160,3 +160,27 @@ def test_lwr_end_to_end(tmp_path):
     assert entry["nnce_refined"]["mean"] < entry["nnce"]["mean"]
     table = (tmp_path / "lwr.md").read_text()
     assert "learn Λ (true u_ns)" in table and "v_x, v_y, v_z; S = 3" in table
+
+
+def test_the_arms_guide_quotes_what_the_summary_tool_prints_from_the_results():
+    """docs/guides/arms.md quotes tools/lwr_summary.py's figures of docs/results/lwr.json
+    (S right and NPPE means of cclearn's learn Λ): both must agree."""
+    import importlib.util
+    import re
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    spec = importlib.util.spec_from_file_location("lwr_summary", root / "tools" / "lwr_summary.py")
+    tool = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(tool)
+    result = json.loads((root / "docs" / "results" / "lwr.json").read_text(encoding="utf-8"))
+    lines = tool.summary(result)
+    guide = " ".join((root / "docs" / "guides" / "arms.md").read_text(encoding="utf-8").split())
+    met = [line for line in lines[:5] if line.split(" (")[0] != "position_tilt"]
+    means = [re.search(r"NPPE mean (\S+),", line)[1] for line in met]
+    quoted = re.search(r"NPPE means of (\S+), (\S+), (\S+) and (\S+), \d+ to \d+ times", guide)
+    assert [float(m) for m in quoted.groups()] == pytest.approx([float(m) for m in means])
+    tilt = lines[4]
+    right = re.search(r"cclearn S right (\d+)/(\d+)", tilt)
+    assert f"On `position_tilt` S is right in {right[1]} of {right[2]} trials" in guide
+    assert "meets the goal on 4 of 5" in lines[5] and "four of the five constraints" in guide
