@@ -28,6 +28,15 @@ def _sphere(seed, n_trajectories=20):
     return train, test
 
 
+def _fit_command(tmp_path, data) -> list[str]:
+    """``cclearn fit`` on ``data`` written as tmp_path/sphere.csv (states x, y, z; actions
+    vx, vy, vz), without the options of the test."""
+    path = tmp_path / "sphere.csv"
+    write_columns(path, ["x", "y", "z", "vx", "vy", "vz"], np.hstack([data.X, data.U]))
+    command = [sys.executable, "-m", "cclearn.cli", "fit", str(path), "--states", "x,y,z"]
+    return command + ["--actions", "vx,vy,vz"]
+
+
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_the_field_learns_the_normal_of_a_sphere_where_the_angles_cannot(seed):
     """On the true components (S fixed to 1): the field with linear features recovers
@@ -73,10 +82,7 @@ def test_the_closed_form_has_no_field_kind():
 
 def test_the_command_line_fits_a_field_and_refuses_it_in_closed_form(tmp_path):
     train, _ = _sphere(0, n_trajectories=10)
-    data = tmp_path / "sphere.csv"
-    write_columns(data, ["x", "y", "z", "vx", "vy", "vz"], np.hstack([train.X, train.U]))
-    base = [sys.executable, "-m", "cclearn.cli", "fit", str(data), "--states", "x,y,z"]
-    base += ["--actions", "vx,vy,vz", "--kind", "vector_field", "--n-basis", "8"]
+    base = _fit_command(tmp_path, train) + ["--kind", "vector_field", "--n-basis", "8"]
     run = subprocess.run(base + ["--out", str(tmp_path / "m.npz")], capture_output=True, text=True)
     assert run.returncode == 0, run.stderr
     assert cclearn.load(tmp_path / "m.npz").kind == "vector_field"
@@ -161,10 +167,7 @@ def test_the_sphere_recipe_gives_the_same_model_whatever_the_thread_count():
 
 def test_the_command_line_runs_the_sphere_recipe_as_the_python_one(tmp_path):
     train, test = _sphere(2, n_trajectories=15)
-    data = tmp_path / "sphere.csv"
-    write_columns(data, ["x", "y", "z", "vx", "vy", "vz"], np.hstack([train.X, train.U]))
-    command = [sys.executable, "-m", "cclearn.cli", "fit", str(data), "--states", "x,y,z"]
-    command += ["--actions", "vx,vy,vz", "--kind", "vector_field", "--constraint-basis", "1"]
+    command = _fit_command(tmp_path, train) + ["--kind", "vector_field", "--constraint-basis", "1"]
     command += ["--linear-features", "--refine", "rank", "--task-weight", "auto"]
     command += ["--refine-basis", "60", "--seed", "4", "--out", str(tmp_path / "m.npz")]
     run = subprocess.run(command, capture_output=True, text=True)
@@ -189,10 +192,8 @@ def test_a_refinement_basis_without_a_refinement_is_refused(tmp_path):
         ProjectionLearner(n_basis=4, refine=False, refine_basis=30).fit(train.X, train.U)
     with pytest.raises(ValueError, match="does not refine"):  # the closed form is not refined
         ProjectionLearner(n_basis=4, method="closed_form", refine_basis=30).fit(train.X, train.U)
-    data = tmp_path / "sphere.csv"
-    write_columns(data, ["x", "y", "z", "vx", "vy", "vz"], np.hstack([train.X, train.U]))
-    base = [sys.executable, "-m", "cclearn.cli", "fit", str(data), "--states", "x,y,z"]
-    base += ["--actions", "vx,vy,vz", "--refine-basis", "30", "--out", str(tmp_path / "m.npz")]
+    base = _fit_command(tmp_path, train)
+    base += ["--refine-basis", "30", "--out", str(tmp_path / "m.npz")]
     for extra in (["--refine", "off"], ["--no-task-part"]):
         run = subprocess.run(base + extra, capture_output=True, text=True)
         assert run.returncode == 2, run.stderr
