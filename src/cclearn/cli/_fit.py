@@ -231,8 +231,13 @@ def fit(
             constraint = _constraint_model(kind, basis, n_constraints, method, tol, None, True)
             step2 = {"constraint": constraint}
         else:
-            step2 = {"kind": kind, "n_constraints": n_constraints, "method": method, "tol": tol}
-            step2["constraint_basis"] = constraint_basis
+            step2 = {
+                "kind": kind,
+                "constraint_basis": constraint_basis,
+                "n_constraints": n_constraints,
+                "method": method,
+                "tol": tol,
+            }
         model = ProjectionLearner(
             n_basis=n_basis,
             linear_features=linear_features,
