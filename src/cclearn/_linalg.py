@@ -1,4 +1,5 @@
-"""The one place where a null-space projection N = I − A⁺A is formed.
+"""Linear algebra shared by the steps: the one place where a null-space projection
+N = I − A⁺A is formed, and the orthonormal span of a feature matrix.
 
 Notation (paper → code)
 -----------------------
@@ -11,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["null_space_projection"]
+__all__ = ["column_space", "null_space_projection"]
 
 
 def null_space_projection(
@@ -40,3 +41,29 @@ def null_space_projection(
         return eye - np.einsum("...sq,...sr->...qr", A, A)
     N = eye - np.linalg.pinv(A) @ A
     return 0.5 * (N + np.swapaxes(N, -1, -2))
+
+
+#: Singular values at or below this share of the largest are taken for zero by
+#: :func:`column_space`.
+COLUMN_RCOND = 1e-10
+
+
+def column_space(features: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Orthonormal columns spanning the columns of ``features``.
+
+    The left singular vectors whose singular values exceed :data:`COLUMN_RCOND` times
+    the largest (none for a zero or empty matrix).
+
+    Parameters
+    ----------
+    features : ndarray of shape (n_samples, n_features)
+
+    Returns
+    -------
+    ndarray of shape (n_samples, k)
+        k ≤ min(n_samples, n_features) columns, orthonormal.
+    """
+    left, values, _ = np.linalg.svd(features, full_matrices=False)
+    if not values.size or not values[0] > 0:
+        return left[:, :0]
+    return left[:, values > COLUMN_RCOND * values[0]]

@@ -55,6 +55,7 @@ from ._basis import RadialBasis
 from ._directions import selection_rows
 from ._hypersphere import unit_vector, unit_vector_jacobian
 from ._kinds import call_jacobian
+from ._linalg import column_space
 from ._optimize import (
     StructuredResiduals,
     kronecker_gram,
@@ -458,7 +459,7 @@ def rbf_smooth_functions(X, n_basis: int, linear_features: bool, random_state):
     Returns
     -------
     ndarray of shape (n_samples, k)
-        The left singular vectors whose singular values exceed 1e-10 times the largest.
+        :func:`cclearn._linalg.column_space` of the chosen features.
     """
     n_basis = min(n_basis, len(X))
     centres = RadialBasis(n_basis).fit(X, make_rng(random_state)).centres
@@ -467,8 +468,7 @@ def rbf_smooth_functions(X, n_basis: int, linear_features: bool, random_state):
         basis = RadialBasis(n_basis, width_scale=width, linear_features=linear_features)
         basis.set_params(centres, None, X)
         features = basis.transform(X)
-        left, values, _ = np.linalg.svd(features, full_matrices=False)
-        smooth = left[:, values > 1e-10 * values[0]]
+        smooth = column_space(features)
         if best is None or smooth.shape[1] > best.shape[1]:
             best = smooth
         if smooth.shape[1] == min(features.shape):

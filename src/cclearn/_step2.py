@@ -14,7 +14,7 @@ from numpy.typing import ArrayLike, NDArray
 from sklearn.utils.validation import check_is_fitted
 
 from ._kinds import ConstraintKind, make_kind
-from ._linalg import null_space_projection
+from ._linalg import column_space, null_space_projection
 from ._optimize import single_threaded_blas
 from ._validation import (
     check_actions,
@@ -199,8 +199,7 @@ def task_variation(features: NDArray[np.float64], U_ts: NDArray[np.float64]) -> 
     -------
     ndarray of shape (n_samples, n_action)
     """
-    left, values, _ = np.linalg.svd(features, full_matrices=False)
-    basis = left[:, values > 1e-10 * values[0]] if values.size and values[0] > 0 else left[:, :0]
+    basis = column_space(features)
     return U_ts - basis @ (basis.T @ U_ts)
 
 
