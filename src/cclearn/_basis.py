@@ -13,7 +13,8 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.distance import cdist, pdist
 from scipy.special import softmax
 from sklearn.cluster import KMeans
-from threadpoolctl import threadpool_limits
+
+from ._threads import single_threaded
 
 __all__ = ["RadialBasis"]
 
@@ -72,7 +73,7 @@ class RadialBasis:
         # thread count, and step 1 amplifies such differences into different minima
         # (measured: 0.08 apart); single-threaded, k-means costs 0.94 s against 0.84 s on
         # 20,000 points and 100 centres here
-        with threadpool_limits(limits=1):
+        with single_threaded():
             kmeans = KMeans(n_clusters=self.n_basis, n_init=3, random_state=seed).fit(X)
         self.set_params(kmeans.cluster_centers_, None, X)
         return self

@@ -22,16 +22,17 @@ both.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.linalg import solve_triangular
 from scipy.linalg.blas import dsyrk
-from scipy.linalg.lapack import dpotrf, dpotrs
-from threadpoolctl import threadpool_limits
+from scipy.linalg.lapack import dpotrf, dpotrs, dtrtrs
+
+from ._threads import single_threaded_blas
 
 __all__ = [
     "LMResult",
@@ -50,6 +51,13 @@ __all__ = [
     "summarise_reasons",
 ]
 
+
+def _norm(vector: NDArray[np.float64]) -> float:
+    """‖vector‖₂ of a 1-D array: what ``np.linalg.norm`` computes (√(v·v)), without its
+    dispatch, which cost more than the product on these small vectors."""
+    return math.sqrt(float(vector.dot(vector)))
+
+
 # Rows of the dense Jacobian block formed at once (rows × parameters doubles).
 _BLOCK_ENTRIES = 4_000_000
 # Doubles in each temporary of :func:`kronecker_gram`'s blocks of samples: small enough to
@@ -59,16 +67,6 @@ _CACHE_ENTRIES = 2**19
 #: Starts are screened (:func:`screen_and_refine`) on a random subset of at most this many
 #: rows: step 1's first stage and the state-dependent vectors of step 2.
 SCREEN_SAMPLES = 5_000
-
-
-def single_threaded_blas() -> threadpool_limits:
-    """Context in which BLAS uses one thread.
-
-    The systems solved here are small (a few hundred unknowns); on a 2-core machine,
-    waking BLAS threads for each of them made a constraint fit 4x slower (13.8 s against
-    3.5 s on the three-link-arm benchmark). Parallelism belongs to the trials instead.
-    """
-    return threadpool_limits(limits=1, user_api="blas")
 
 
 #: Why :func:`minimise` stopped, as reported by ``LMResult.reason`` and the estimators'
@@ -265,13 +263,12 @@ class _DampedSystem:
         trial = None
         if info == 0:  # else not positive definite (info > 0), or invalid input
             step = -dpotrs(factor, self.gradient, lower=1)[0]
-            # q = L⁻¹p for Moré's update of λ. Only the lower triangle is read; the
-            # C-ordered copy makes LAPACK take the same (transposed) path, and so give
-            # the same rounding, as the triangle that np.tril copied out before
-            q = solve_triangular(
-                np.ascontiguousarray(factor), step, lower=True, check_finite=False
-            )
-            trial = (step, float(np.linalg.norm(q)))
+            # q = L⁻¹p for Moré's update of λ, solved as the transposed system of the
+            # upper triangular Lᵀ (f2py copies factor.T to Fortran order): the call that
+            # scipy.linalg.solve_triangular makes for a C-ordered L, whose rounding the
+            # fits were tuned with, without its checks, which cost more than the solve
+            q = dtrtrs(factor.T, step, lower=0, trans=1)[0]
+            trial = (step, _norm(q))
         self._trials[lam] = trial
         return trial
 
@@ -295,9 +292,9 @@ class _DampedSystem:
         trial = self._solve(0.0)
         if trial is not None:
             step = trial[0]
-            if np.all(np.isfinite(step)) and np.linalg.norm(step) <= 1.1 * radius:
+            if np.all(np.isfinite(step)) and _norm(step) <= 1.1 * radius:
                 return step, 0.0
-        gradient_norm = float(np.linalg.norm(self.gradient))
+        gradient_norm = _norm(self.gradient)
         lower, upper = 0.0, gradient_norm / radius
         floor = 1e-12 * (1.0 + float(np.max(self.diagonal)))
         lam = min(max(damping, floor), upper) if damping > 0 else max(floor, 1e-3 * upper)
@@ -310,7 +307,7 @@ class _DampedSystem:
                 continue
             step, q_norm = trial
             factorised = step, lam
-            length = float(np.linalg.norm(step))
+            length = _norm(step)
             if abs(length - radius) <= 0.1 * radius:
                 break
             if length > radius:
@@ -393,7 +390,7 @@ def minimise(
             diagonal.copy() if running_diagonal is None else np.maximum(running_diagonal, diagonal)
         )
         scale = np.sqrt(np.maximum(running_diagonal, 1e-12 * max(running_diagonal.max(), 1e-300)))
-        size = float(np.linalg.norm(scale * weights.ravel()))
+        size = _norm(scale * weights.ravel())
         if radius is None:
             radius = 100.0 * size if size > 0 else 100.0
         # the scaled system is the same for every radius tried in this iteration
@@ -410,7 +407,7 @@ def minimise(
             predicted = -(2.0 * gradient @ change + change @ (hessian @ change))
             actual = cost - trial_cost
             ratio = actual / predicted if predicted > 0 and np.isfinite(trial_cost) else -1.0
-            length = float(np.linalg.norm(step))
+            length = _norm(step)
             if ratio < 0.25:
                 radius = 0.5 * min(radius, length)
             elif ratio > 0.75 or damping == 0.0:
