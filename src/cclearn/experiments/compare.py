@@ -31,12 +31,12 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-from threadpoolctl import threadpool_limits
 
 from .._closed_form import ClosedFormConstraint
 from .._constraints import ConstraintModel
 from .._null_space import NullSpaceComponent
 from .._plotting import new_figure, save_figure
+from .._threads import single_threaded
 from ..systems import SELECTION_MATRICES, TOY_POLICIES, ThreeLinkArm, make_arm, make_toy
 from ._common import (
     format_value,
@@ -118,7 +118,7 @@ def toy_compare_trial(
         ``{"constant": {source: {method: {"nppe", "npoe", "seconds", "n_constraints",
         "s_correct"}}}}``.
     """
-    with threadpool_limits(limits=1):
+    with single_threaded():
         return _toy_trial(seed, policy, n_train, n_test, n_basis)
 
 
@@ -155,7 +155,7 @@ def arm_compare_trial(
         ``{"alpha": {source: {method: {…}}}, "lambda": {…}}`` as for
         :func:`toy_compare_trial`.
     """
-    with threadpool_limits(limits=1):
+    with single_threaded():
         return _arm_trial(seed, constraint, n_trajectories, n_basis)
 
 
