@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,7 +14,7 @@ from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
 from cclearn.experiments import _checkpoint
-from cclearn.experiments._common import run_trials
+from cclearn.experiments._common import RunClock, run_time_text, run_trials
 
 CALLS: list[int] = []
 
@@ -171,8 +172,52 @@ def test_reproduce_checkpoint_resumes_with_the_same_numbers(tmp_path):
     assert [path.stat().st_mtime_ns for path in sorted(store.glob("*.json"))] == stamps
     a = json.loads((tmp_path / "a" / "rank.json").read_text(encoding="utf-8"))
     b = json.loads((tmp_path / "b" / "rank.json").read_text(encoding="utf-8"))
+    counts = [(run.pop("trials_run"), run.pop("trials_read_back")) for run in (a, b)]
+    assert counts == [(2, 0), (0, 2)]
     a.pop("seconds"), b.pop("seconds")
     assert a == b
+    # the report says that the second run's time is not the trials'
+    assert "trials read back" not in (tmp_path / "a" / "rank.md").read_text(encoding="utf-8")
+    report = (tmp_path / "b" / "rank.md").read_text(encoding="utf-8")
+    assert "(2 of 2 trials read back from the checkpoint, not run)." in report
+
+
+def test_run_clock_counts_the_trials_run_and_read_back(tmp_path):
+    with _checkpoint.trial_checkpoint(tmp_path):
+        first = RunClock()
+        run_trials(counted_trial, [1, 2, 3], n_jobs=1, progress=False)
+        nested = RunClock()  # a run inside a run counts only its own trials
+        run_trials(counted_trial, [1, 4], n_jobs=1, progress=False)
+        inner, outer = nested.summary(), first.summary()
+    assert (inner["trials_run"], inner["trials_read_back"]) == (1, 1)
+    assert (outer["trials_run"], outer["trials_read_back"]) == (4, 1)
+    assert outer["seconds"] >= inner["seconds"] >= 0.0
+    assert "read back" in run_time_text(inner) and run_time_text(inner).startswith("Run time")
+    plain = {"seconds": 12.34, "trials_run": 5, "trials_read_back": 0}
+    assert run_time_text(plain) == "Run time 12.3 s"
+    assert run_time_text({"seconds": 1.0}, capital=False) == "run time 1.0 s"  # older JSON
+    assert run_time_text({"seconds": 0.0, "trials_run": 1, "trials_read_back": 3}) == (
+        "Run time 0.0 s (3 of 4 trials read back from the checkpoint, not run)"
+    )
+
+
+def test_compare_results_skips_the_run_counts(tmp_path):
+    tool = Path(__file__).resolve().parents[1] / "tools" / "compare_results.py"
+    if not tool.is_file():
+        pytest.skip("tools/compare_results.py is not in this tree")
+    for name, extra in (("old", {}), ("new", {"trials_run": 0, "trials_read_back": 2})):
+        (tmp_path / name).mkdir()
+        content = {"seconds": 1.0, "nppe": {"mean": 0.5}, **extra}
+        (tmp_path / name / "x.json").write_text(json.dumps(content), encoding="utf-8")
+    same = subprocess.run(
+        [sys.executable, tool, tmp_path / "old", tmp_path / "new"], capture_output=True, text=True
+    )
+    assert same.returncode == 0 and "same" in same.stdout, same.stdout + same.stderr
+    (tmp_path / "new" / "x.json").write_text(json.dumps({"nppe": {"mean": 0.6}}), encoding="utf-8")
+    differ = subprocess.run(
+        [sys.executable, tool, tmp_path / "old", tmp_path / "new"], capture_output=True, text=True
+    )
+    assert differ.returncode == 1, differ.stdout
 
 
 def test_reproduce_checkpoint_on_a_file_exits_2(tmp_path):

@@ -7,7 +7,8 @@ Usage::
 Every ``*.json`` of the first folder is compared with the file of the same name in the
 second: keys must match, strings and integers exactly, floats to ``--rtol`` (relative; an
 absolute difference below 1e-13 counts as equal). Keys naming a time (``seconds``,
-``time``, ``fit_s``) are skipped. Prints the largest relative difference per file and exits
+``time``, ``fit_s``) and the counts of trials run and read back from a checkpoint are
+skipped, on either side. Prints the largest relative difference per file and exits
 with status 1 if any file differs, so that a refactoring can show that every published
 number reproduces.
 """
@@ -20,18 +21,25 @@ import sys
 from pathlib import Path
 
 _TIME_WORDS = ("second", "time", "fit_s")
+#: How a run went rather than what it found: trials run and read back from a checkpoint.
+_RUN_KEYS = ("trials_run", "trials_read_back")
+
+
+def _compared(key: str) -> bool:
+    """Whether a key holds a result (not a time, nor a count of :data:`_RUN_KEYS`)."""
+    return key not in _RUN_KEYS and not any(word in key.lower() for word in _TIME_WORDS)
 
 
 def _largest_difference(a, b, path="") -> tuple[float, str]:
     """(largest relative difference, where) between two JSON values; inf if the
     structures differ."""
     if isinstance(a, dict) and isinstance(b, dict):
+        a = {key: value for key, value in a.items() if _compared(key)}
+        b = {key: value for key, value in b.items() if _compared(key)}
         if set(a) != set(b):
             return float("inf"), f"{path}: keys {sorted(set(a) ^ set(b))}"
         worst = (0.0, "")
         for key in a:
-            if any(word in key.lower() for word in _TIME_WORDS):
-                continue
             worst = max(worst, _largest_difference(a[key], b[key], f"{path}/{key}"))
         return worst
     if isinstance(a, list) and isinstance(b, list):

@@ -12,6 +12,7 @@ import json
 import math
 import os
 import sys
+import time
 import warnings
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
@@ -30,6 +31,7 @@ __all__ = [
     "trial_backend",
     "FAILURE_FACTOR",
     "PAPER_SCALE",
+    "RunClock",
     "format_median",
     "format_value",
     "markdown_table",
@@ -37,6 +39,7 @@ __all__ = [
     "plot_errors",
     "projection_errors",
     "prepare_output",
+    "run_time_text",
     "run_trials",
     "split_seed",
     "summarise",
@@ -142,6 +145,44 @@ def trial_backend(backend: str = "local", scheduler: str | None = None, n_jobs: 
             _ON_CLUSTER = False
 
 
+#: Trials that :func:`run_trials` ran and read back from a checkpoint, over the process
+#: (counts only grow: a :class:`RunClock` takes the difference, so runs may nest).
+_TRIAL_COUNTS = {"run": 0, "read_back": 0}
+
+
+class RunClock:
+    """Wall-clock time of one experiment's run, and how many of the trials it asked
+    :func:`run_trials` for were read back from a checkpoint instead of run.
+
+    Made at the start of the run; :meth:`summary` gives the keys that the run's JSON
+    holds and :func:`run_time_text` reads.
+    """
+
+    def __init__(self) -> None:
+        self.started = time.perf_counter()
+        self._counted = dict(_TRIAL_COUNTS)
+
+    def summary(self) -> dict[str, float | int]:
+        """``seconds`` since the clock was made, ``trials_run`` and ``trials_read_back``."""
+        return {
+            "seconds": time.perf_counter() - self.started,
+            "trials_run": _TRIAL_COUNTS["run"] - self._counted["run"],
+            "trials_read_back": _TRIAL_COUNTS["read_back"] - self._counted["read_back"],
+        }
+
+
+def run_time_text(summary: Mapping[str, Any], *, capital: bool = True) -> str:
+    """ "Run time 12.3 s", and when trials were read back from a checkpoint how many (the
+    time is then that of the trials run, not of the whole experiment). Results written
+    before the trial counts were kept give the plain time."""
+    text = f"{'R' if capital else 'r'}un time {summary['seconds']:.1f} s"
+    read_back = int(summary.get("trials_read_back", 0))
+    if read_back:
+        total = read_back + int(summary.get("trials_run", 0))
+        text += f" ({read_back} of {total} trials read back from the checkpoint, not run)"
+    return text
+
+
 def run_trials(
     function: Callable[..., Any],
     seeds: Sequence[int],
@@ -191,9 +232,11 @@ def run_trials(
         total=len(seeds), desc=desc, unit="trial", file=sys.stderr, disable=not progress
     ) as bar:
         bar.update(len(seeds) - len(missing))
+        _TRIAL_COUNTS["read_back"] += len(seeds) - len(missing)
         unstored = 0
         for index, result in zip(missing, results, strict=True):
             collected[index] = result
+            _TRIAL_COUNTS["run"] += 1
             if folder is not None and not store_trial(folder, keys[index], result):
                 unstored += 1
             bar.update(1)

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import os
-import time
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
@@ -12,8 +11,10 @@ from numpy.typing import ArrayLike
 
 from .._plotting import new_figure, save_figure
 from ._common import (
+    RunClock,
     markdown_table,
     prepare_output,
+    run_time_text,
     run_trials,
     summarise,
     trial_seeds,
@@ -49,7 +50,7 @@ def run_sweep(
     """
     out_dir = prepare_output(out_dir)
     seeds = trial_seeds(seed, trials)
-    started = time.perf_counter()
+    clock = RunClock()
     points = []
     for value in values:
         results = run_trials(
@@ -73,7 +74,7 @@ def run_sweep(
         "parameter": parameter,
         "points": points,
         **(extra or {}),
-        "seconds": time.perf_counter() - started,
+        **clock.summary(),
         "trials": trials,
         "seed": seed,
     }
@@ -91,7 +92,7 @@ def run_sweep(
         f"# {title} ({trials} trials, seed {seed})\n\n"
         + markdown_table([parameter, "NNCE", "NPPE", "NPOE", "S = 1"], rows)
         + f"\nRaw errors, mean ± s.d. over trials on a noise-free test set. {notes} "
-        f"Run time {summary['seconds']:.1f} s.\n",
+        f"{run_time_text(summary)}.\n",
     )
     plot_sweep(
         [point[parameter] for point in points],

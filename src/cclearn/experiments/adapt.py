@@ -39,7 +39,6 @@ identifies.
 from __future__ import annotations
 
 import os
-import time
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -63,8 +62,10 @@ from ..systems import (
     selection_rows,
 )
 from ._common import (
+    RunClock,
     markdown_table,
     prepare_output,
+    run_time_text,
     run_trials,
     split_seed,
     summarise,
@@ -435,14 +436,15 @@ def run(
         The content of ``adapt.json``: ``toy[policy][variant][model][metric]`` and
         ``arm[variant][model][metric]`` as ``{"mean", "sd", "per_trial"}``;
         ``recorded_error`` (largest over trials) per part; the first trial's ``paths``
-        and ``fields``; ``seconds``, ``trials``, ``seed``.
+        and ``fields``; ``seconds`` (and ``trials_run``, ``trials_read_back``), ``trials``,
+        ``seed``.
     """
     for policy in toy_policies:
         if policy not in TOY_POLICIES:
             raise ValueError(f"toy_policies must be among {tuple(TOY_POLICIES)}; got {policy!r}.")
     out_dir = prepare_output(out_dir)
     seeds = trial_seeds(seed, trials)
-    started = time.perf_counter()
+    clock = RunClock()
     summary: dict[str, Any] = {"toy": {}, "scenarios": SCENARIOS}
     first: dict[str, Any] = {}
     for policy in toy_policies:
@@ -486,7 +488,7 @@ def run(
     }
     summary.update(
         {
-            "seconds": time.perf_counter() - started,
+            **clock.summary(),
             "trials": trials,
             "seed": seed,
             "n_trajectories": n_trajectories,
@@ -567,7 +569,7 @@ def format_markdown(summary: dict[str, Any]) -> str:
         "but so weakly that errors in the learnt ũ_ns swamp it; pooling the ũ_ns learnt under "
         "a second constraint helps the transfer to the unseen one without making π̃ "
         "accurate.\n"
-        f"\nRun time {summary['seconds']:.1f} s.\n"
+        f"\n{run_time_text(summary)}.\n"
     )
     return "".join(lines)
 

@@ -25,6 +25,7 @@ from ..systems import SELECTION_MATRICES, ThreeLinkArm, make_arm
 from ..systems.arm import DEFAULT_DT
 from ._common import (
     FAILURE_FACTOR,
+    RunClock,
     format_median,
     format_value,
     markdown_table,
@@ -32,6 +33,7 @@ from ._common import (
     plot_errors,
     prepare_output,
     projection_errors,
+    run_time_text,
     run_trials,
     split_seed,
     summarise,
@@ -235,12 +237,12 @@ def run(
         paper's method; ``"refined"``: with :mod:`cclearn._refine`) ``{"nnce": summary,
         "alpha": {"nppe": …, "npoe": …}, "lambda": {…}, "n_constraints": {"alpha": [per
         trial], "lambda": […]}, "seconds": summary, "per_trial": {…}}`` (a summary is
-        ``{"mean", "sd", "median", "failed"}``), plus ``seconds``, ``trials``, ``seed``,
-        ``dt``.
+        ``{"mean", "sd", "median", "failed"}``), plus ``seconds`` (and ``trials_run``,
+        ``trials_read_back``), ``trials``, ``seed``, ``dt``.
     """
     out_dir = prepare_output(out_dir)
     seeds = trial_seeds(seed, trials)
-    started = time.perf_counter()
+    clock = RunClock()
     summary: dict[str, Any] = {}
     for constraint in constraints:
         results = run_trials(
@@ -260,7 +262,7 @@ def run(
         summary[constraint]["true_n_constraints"] = 2
     summary.update(
         {
-            "seconds": time.perf_counter() - started,
+            **clock.summary(),
             "trials": trials,
             "seed": seed,
             "dt": dt,
@@ -362,7 +364,7 @@ def format_markdown(summary: dict[str, Any], constraints: Sequence[str]) -> str:
         "refined with the observations; ũ_ns re-estimated from the refined α). NNCE is step 1's "
         "(re-estimated for *refined*); learn Λ shares it. fit s: median seconds of one "
         "trial's fits (both methods; *refined* includes the paper's fits it starts from). "
-        f"Run time {summary['seconds']:.1f} s.\n"
+        f"{run_time_text(summary)}.\n"
     )
 
 

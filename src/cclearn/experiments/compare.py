@@ -39,10 +39,12 @@ from .._plotting import new_figure, save_figure
 from .._threads import single_threaded
 from ..systems import SELECTION_MATRICES, TOY_POLICIES, ThreeLinkArm, make_arm, make_toy
 from ._common import (
+    RunClock,
     format_value,
     markdown_table,
     prepare_output,
     projection_errors,
+    run_time_text,
     run_trials,
     split_seed,
     summarise,
@@ -226,11 +228,12 @@ def run(
         The content of ``compare.json``: ``{"toy": {policy: {"constant": {source:
         {method: {"nppe": {"mean", "sd"}, "npoe": …, "seconds": …, "s_correct": rate,
         "n_constraints": [per trial], "per_trial": {…}}}}}}, "arm": {constraint:
-        {"alpha": …, "lambda": …}}}`` plus ``seconds``, ``trials``, ``seed`` and settings.
+        {"alpha": …, "lambda": …}}}`` plus ``seconds`` (and ``trials_run``, ``trials_read_back``),
+        ``trials``, ``seed`` and settings.
     """
     out_dir = prepare_output(out_dir)
     seeds = trial_seeds(seed, trials)
-    started = time.perf_counter()
+    clock = RunClock()
     content: dict[str, Any] = {"toy": {}, "arm": {}}
     for policy in policies:
         results = run_trials(
@@ -258,7 +261,7 @@ def run(
         content["arm"][constraint] = _summary(results)
     content.update(
         {
-            "seconds": time.perf_counter() - started,
+            **clock.summary(),
             "trials": trials,
             "seed": seed,
             "n_samples": n_samples,
@@ -321,7 +324,7 @@ def format_markdown(content: dict[str, Any]) -> str:
         + markdown_table(header, rows)
         + "\nErrors are raw (not ×10⁻²) on the test set; S correct is the share of trials "
         "with the true number of constraints (1 toy, 2 arm); times are wall-clock seconds "
-        f"of the step-2 fit alone, one core per trial. Run time {content['seconds']:.1f} s.\n"
+        f"of the step-2 fit alone, one core per trial. {run_time_text(content)}.\n"
     )
 
 

@@ -34,12 +34,14 @@ from ..kinematics import iiwa14, panda
 from ..systems.seven_dof import SEVEN_DOF_CONSTRAINTS, make_seven_dof
 from ._common import (
     FAILURE_FACTOR,
+    RunClock,
     format_median,
     format_value,
     markdown_table,
     plot_errors,
     prepare_output,
     projection_errors,
+    run_time_text,
     run_trials,
     split_seed,
     summarise,
@@ -201,14 +203,14 @@ def run(
         The content of the JSON file: per constraint ``{"rows", "true_n_constraints",
         "nnce": summary, "<method>": {"nppe", "npoe", "s_right"}, "n_constraints":
         {method: [per trial]}, "seconds": {"alpha", "lambda"}, "per_trial": {…}}`` (a
-        summary is ``{"mean", "sd", "median", "failed"}``), plus ``seconds``, ``trials``,
-        ``seed``, ``arm``, the sizes and ``goal``.
+        summary is ``{"mean", "sd", "median", "failed"}``), plus ``seconds`` (and ``trials_run``,
+        ``trials_read_back``), ``trials``, ``seed``, ``arm``, the sizes and ``goal``.
     """
     if arm not in ARMS:
         raise ValueError(f"arm must be one of {tuple(ARMS)}, got {arm!r}.")
     out_dir = prepare_output(out_dir)
     seeds = trial_seeds(seed, trials)
-    started = time.perf_counter()
+    clock = RunClock()
     summary: dict[str, Any] = {}
     for constraint in constraints:
         results = run_trials(
@@ -230,7 +232,7 @@ def run(
         summary[constraint]["rows"] = list(rows)
     summary.update(
         {
-            "seconds": time.perf_counter() - started,
+            **clock.summary(),
             "trials": trials,
             "seed": seed,
             "arm": arm,
@@ -373,7 +375,7 @@ def format_markdown(summary: dict[str, Any], constraints: Sequence[str]) -> str:
         "cclearn's and the paper's learn Λ). "
         f"Step 1 with task_weight={summary.get('task_weight', 0.0)!r}: "
         + _task_weights_kept(summary, constraints)
-        + f". Run time {summary['seconds']:.1f} s.\n"
+        + f". {run_time_text(summary)}.\n"
     )
 
 

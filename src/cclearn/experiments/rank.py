@@ -11,7 +11,6 @@ eq. (8) ``learn-n-uts`` alone never stops (S = 3, Ñ = 0), their sum finds S = 2
 from __future__ import annotations
 
 import os
-import time
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -22,8 +21,10 @@ from .._constraints import ConstraintModel
 from .._objectives import OBJECTIVES
 from .._plotting import new_figure, save_figure
 from ._common import (
+    RunClock,
     markdown_table,
     prepare_output,
+    run_time_text,
     run_trials,
     summarise,
     trial_seeds,
@@ -99,10 +100,11 @@ def run(
     dict
         The content of ``rank.json``: per objective ``{"n_constraints": [per trial],
         "traces": [per trial, objective / (Σ‖ũ_ns‖² + Σ‖ũ_ts‖²) for S = 0, 1, …]}``, plus
-        ``true_n_constraints``, ``seconds``, ``trials``, ``seed``.
+        ``true_n_constraints``, ``seconds`` (and ``trials_run``, ``trials_read_back``), ``trials``,
+        ``seed``.
     """
     out_dir = prepare_output(out_dir)
-    started = time.perf_counter()
+    clock = RunClock()
     results = run_trials(
         rank_trial,
         trial_seeds(seed, trials),
@@ -122,7 +124,7 @@ def run(
     summary.update(
         {
             "true_n_constraints": TRUE_N_CONSTRAINTS,
-            "seconds": time.perf_counter() - started,
+            **clock.summary(),
             "trials": trials,
             "seed": seed,
             "n_samples": n_samples,
@@ -168,7 +170,7 @@ def format_markdown(summary: dict[str, Any]) -> str:
             ["objective (also rank objective)", "S found", "mean S", "S = 2", "paper §3.3"], rows
         )
         + f"\n{summary['n_samples']} points per trial, {summary['noise']:.0%} noise on ũ_ns, "
-        f"tol = 0. Run time {summary['seconds']:.1f} s.\n"
+        f"tol = 0. {run_time_text(summary)}.\n"
     )
 
 

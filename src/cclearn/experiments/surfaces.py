@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import os
 import tempfile
-import time
 from pathlib import Path
 from typing import Any
 
@@ -31,8 +30,10 @@ from .._plotting import new_figure, save_figure
 from ..recordings._surface import _median_angle
 from ..systems import RECORDING_STROKES, RECORDING_SURFACES, make_surface_recording
 from ._common import (
+    RunClock,
     markdown_table,
     prepare_output,
+    run_time_text,
     run_trials,
     trial_seeds,
     write_json,
@@ -158,17 +159,18 @@ def run(
     dict
         The content of ``surfaces.json``: ``trials`` (one record per recording),
         ``summary`` (per fit and group: S right, the S found, median and largest angles
-        in degrees), ``seconds``, ``seed``, ``share`` (the held-out rule's threshold).
+        in degrees), ``seconds`` (and ``trials_run``, ``trials_read_back``), ``seed``, ``share``
+        (the held-out rule's threshold).
     """
     out_dir = prepare_output(out_dir)
-    started = time.perf_counter()
+    clock = RunClock()
     seeds = trial_seeds(seed, trials)
     tasks = [(i % len(CASES), s) for i, s in enumerate(seeds)]
     results = run_trials(surface_trial, tasks, n_jobs=jobs, desc=NAME, progress=progress)
     content = {
         "trials": results,
         "summary": summarise_trials(results),
-        "seconds": time.perf_counter() - started,
+        **clock.summary(),
         "n_trials": trials,
         "seed": seed,
         "share": recordings.HELDOUT_SHARE,
@@ -218,8 +220,7 @@ def format_markdown(content: dict[str, Any]) -> str:
             ],
             rows,
         )
-        + f"\nHeld-out rule threshold {content['share']:g}. Run time "
-        f"{content['seconds']:.1f} s.\n"
+        + f"\nHeld-out rule threshold {content['share']:g}. {run_time_text(content)}.\n"
     )
 
 

@@ -8,7 +8,6 @@ training set and NNCE, NPPE and NPOE are measured on the test set.
 from __future__ import annotations
 
 import os
-import time
 from collections.abc import Sequence
 from typing import Any
 
@@ -19,6 +18,7 @@ from .._projection import ProjectionLearner
 from ..systems import TOY_POLICIES, make_toy
 from ._common import (
     FAILURE_FACTOR,
+    RunClock,
     format_median,
     format_value,
     markdown_table,
@@ -26,6 +26,7 @@ from ._common import (
     plot_errors,
     prepare_output,
     projection_errors,
+    run_time_text,
     run_trials,
     split_seed,
     summarise,
@@ -135,11 +136,12 @@ def run(
     dict
         The content of ``toy.json``: per policy and variant (:data:`VARIANTS`)
         ``{"nnce": summary, "nppe": …, "npoe": …, "n_constraints": [per trial]}`` (a summary
-        is ``{"mean", "sd", "median", "failed"}``), plus ``seconds``, ``trials``, ``seed``.
+        is ``{"mean", "sd", "median", "failed"}``), plus ``seconds`` (and ``trials_run``,
+        ``trials_read_back``), ``trials``, ``seed``.
     """
     out_dir = prepare_output(out_dir)
     seeds = trial_seeds(seed, trials)
-    started = time.perf_counter()
+    clock = RunClock()
     summary: dict[str, Any] = {}
     for policy in policies:
         summary[policy] = {}
@@ -161,7 +163,7 @@ def run(
             }
     summary.update(
         {
-            "seconds": time.perf_counter() - started,
+            **clock.summary(),
             "trials": trials,
             "seed": seed,
             "n_samples": n_samples,
@@ -211,7 +213,7 @@ def format_markdown(summary: dict[str, Any], policies: Sequence[str]) -> str:
         "with its 16 RBFs; *refined*: the same with `cclearn.refine_constraint`; "
         f"*basis selected*: refined, with n_basis in {basis['n_basis']} and width_scale in "
         f"{basis['width_scale']} chosen by step 1's held-out cost. "
-        f"Run time {summary['seconds']:.1f} s.\n"
+        f"{run_time_text(summary)}.\n"
     )
 
 

@@ -18,7 +18,6 @@ little of the orientation part can leak in.
 from __future__ import annotations
 
 import os
-import time
 from collections.abc import Mapping
 from typing import Any
 
@@ -29,8 +28,10 @@ from .._linalg import null_space_projection
 from .._plotting import new_figure, save_figure
 from ..systems import DEFAULT_GAIN, ThreeLinkArm, make_arm, rollout, selection_rows
 from ._common import (
+    RunClock,
     markdown_table,
     prepare_output,
+    run_time_text,
     run_trials,
     split_seed,
     summarise,
@@ -164,11 +165,11 @@ def run(
     dict
         The content of ``trajectories.json``: ``rms[scenario][method]`` as ``{"mean",
         "sd"}`` over trials and ``per_trial``, ``paths`` of the first trial, plus
-        ``seconds``, ``trials``, ``seed``.
+        ``seconds`` (and ``trials_run``, ``trials_read_back``), ``trials``, ``seed``.
     """
     out_dir = prepare_output(out_dir)
     seeds = trial_seeds(seed, trials)
-    started = time.perf_counter()
+    clock = RunClock()
     results = run_trials(
         trajectory_trial,
         seeds,
@@ -197,7 +198,7 @@ def run(
         "paths": first["paths"],
         "new_policy": f"pi'(q) = -{NEW_POLICY_GAIN} q = -grad(0.05 |q|^2)",
         "new_target": list(NEW_TARGET),
-        "seconds": time.perf_counter() - started,
+        **clock.summary(),
         "trials": trials,
         "seed": seed,
         "n_trajectories": n_trajectories,
@@ -225,7 +226,7 @@ def run(
         + "\nRMS over the 51 states of one trajectory of ‖q(learnt Ñ) − q(true N)‖, mean ± "
         "s.d. over trials; the paper shows these only as figures (a close match). π′ = −0.05‖x‖² "
         "is read as π′ = −∇(0.05‖q‖²) = −0.1 q. "
-        f"Run time {summary['seconds']:.1f} s.\n",
+        f"{run_time_text(summary)}.\n",
     )
     plot_paths(
         {

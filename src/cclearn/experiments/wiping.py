@@ -46,10 +46,12 @@ from .._projection import ProjectionLearner
 from .._validation import check_matrix, check_same_rows, check_stack, make_rng
 from ..systems.wiping import CIRCLE_RADIUS, Table, WipingArm, make_wiping
 from ._common import (
+    RunClock,
     format_median,
     markdown_table,
     prepare_output,
     projection_errors,
+    run_time_text,
     run_trials,
     split_seed,
     summarise,
@@ -383,11 +385,11 @@ def run(
         The content of ``wiping.json``: ``tables[k][metric]`` and
         ``errors[scenario][variant][metric]`` as ``{"mean", "sd", "median", "failed",
         "per_trial"}``; ``truth_on_table`` (largest over trials); the first trial's
-        ``paths``; ``seconds`` and the protocol.
+        ``paths``; ``seconds`` (and ``trials_run``, ``trials_read_back``) and the protocol.
     """
     out_dir = prepare_output(out_dir)
     seeds = trial_seeds(seed, trials)
-    started = time.perf_counter()
+    clock = RunClock()
     options = {"n_trajectories": n_trajectories, "n_steps": n_steps, "n_basis": n_basis}
     # every trial keeps a few paths (small), so the figure's needs no second run
     results = run_trials(
@@ -424,7 +426,7 @@ def run(
         "first_trial": {"paths": first["paths"]},
         "scenarios": SCENARIOS,
         "variants": VARIANTS,
-        "seconds": time.perf_counter() - started,
+        **clock.summary(),
         "trials": trials,
         "seed": seed,
         **options,
@@ -507,7 +509,7 @@ def format_markdown(summary: dict[str, Any]) -> str:
         f"\nThe true rollouts on the new tables stay within "
         f"{on_table['distance_m'] * 1000:.2g} mm of the table and "
         f"{on_table['tilt_deg']:.2g}° of its normal. π̃ fits took "
-        f"{_cell(summary['policy_seconds'])} s; run time {summary['seconds']:.1f} s.\n"
+        f"{_cell(summary['policy_seconds'])} s; {run_time_text(summary, capital=False)}.\n"
     )
     return "".join(lines)
 
