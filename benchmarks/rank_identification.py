@@ -6,10 +6,11 @@ trajectory, a smooth null-space policy, 40 steps per trajectory), fitted by
 the share of seeds with S right and the S found per seed. ``--task-weight`` sets step 1's
 ``task_weight`` (a number or "auto"; see :mod:`cclearn._null_space`); ``--refine rank``
 chooses S by the refinement (``ProjectionLearner(refine="rank")``, iterative step 2 only:
-the closed form is then skipped).
+the closed form is then skipped), and ``--refine-removal MU`` gives it
+``refine_removal=MU``.
 
     python benchmarks/rank_identification.py [--seeds 5] [--task-weight auto]
-        [--refine auto|rank]
+        [--refine auto|rank] [--refine-removal 0.01]
 """
 
 from __future__ import annotations
@@ -41,6 +42,7 @@ def main() -> None:
     )
     parser.add_argument("--cases", type=int, nargs="+", help="indices into CASES (default all)")
     parser.add_argument("--refine", choices=["auto", "rank"], default="auto")
+    parser.add_argument("--refine-removal", type=float, default=0.0)
     args = parser.parse_args()
     warnings.simplefilter("ignore")
     print(f"{'surface':8s} {'Q':>2s} {'S':>2s}  {'method':11s} {'traj':>4s}  right  S found    s")
@@ -66,6 +68,7 @@ def main() -> None:
                         method=method,
                         task_weight=args.task_weight,
                         refine=args.refine,
+                        refine_removal=args.refine_removal,
                         random_state=seed,
                     ).fit(data.X, data.U)
                     found.append(int(model.n_constraints_))

@@ -21,7 +21,8 @@ only) in five ways (``--cases`` picks some):
   against 200 RBFs of its own (``refine_basis=200``; ``--refine-basis`` sets the
   number): with step 1's basis the
   refinement's criterion is lower at wrong rows than at the true one
-  (``benchmarks/sphere_refine_basis.py``).
+  (``benchmarks/sphere_refine_basis.py``); ``--refine-removal`` sets its
+  ``refine_removal``.
 
 Prints, per case, the share of fits with S = 1 and the median and largest NPPE on test
 data from another seed (the same sphere; NPPE judges Ñ only, so another policy is fine).
@@ -48,7 +49,15 @@ CASES = (
 )
 
 
-def _fit(case: str, kind: str, data, seed: int, n_basis: int, refine_basis: int = 200):
+def _fit(
+    case: str,
+    kind: str,
+    data,
+    seed: int,
+    n_basis: int,
+    refine_basis: int = 200,
+    refine_removal: float = 0.0,
+):
     if case.startswith("true"):
         fixed = 1 if case.endswith("S = 1") else None
         model = ConstraintModel(
@@ -61,6 +70,7 @@ def _fit(case: str, kind: str, data, seed: int, n_basis: int, refine_basis: int 
             linear_features=True,
             refine="rank",
             refine_basis=refine_basis,
+            refine_removal=refine_removal,
             task_weight="auto",
             constraint=ConstraintModel(kind, 1, linear_features=True),
             random_state=seed,
@@ -88,6 +98,9 @@ def main() -> None:
     parser.add_argument("--kinds", nargs="+", choices=KINDS, default=list(KINDS))
     parser.add_argument("--n-action", type=int, default=3)
     parser.add_argument("--refine-basis", type=int, default=200, help="M of the last case")
+    parser.add_argument(
+        "--refine-removal", type=float, default=0.0, help="refine_removal of the last case"
+    )
     args = parser.parse_args()
     cases = CASES if args.cases is None else [CASES[i] for i in args.cases]
     warnings.simplefilter("ignore")
@@ -95,6 +108,8 @@ def main() -> None:
     print("|---|---|---|---|---|---|---|")
     for case in cases:
         case_name = case.replace("=M", f"={args.refine_basis}")
+        if case.endswith("=M") and args.refine_removal > 0:
+            case_name += f", refine_removal={args.refine_removal:g}"
         for kind in args.kinds:
             for n_trajectories in args.trajectories:
                 found, errors, started = [], [], time.perf_counter()
@@ -105,7 +120,15 @@ def main() -> None:
                     test = make_point_on_surface(
                         n_trajectories, args.n_action, "sphere", random_state=seed + 1000
                     )
-                    model = _fit(case, kind, data, seed, args.n_basis, args.refine_basis)
+                    model = _fit(
+                        case,
+                        kind,
+                        data,
+                        seed,
+                        args.n_basis,
+                        args.refine_basis,
+                        args.refine_removal,
+                    )
                     found.append(int(model.n_constraints_))
                     N = model.predict_projection(test.X)
                     errors.append(metrics.nppe(test.N, N, test.Pi, test.U))

@@ -1,14 +1,25 @@
 """The refinement of a learnt constraint by the observations (cclearn._refine)."""
 
+import copy
+
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
 from cclearn import ConstraintModel, NullSpaceComponent, ProjectionLearner
-from cclearn._refine import _angle_problem, held_out_error, refine_constraint
+from cclearn._refine import (
+    RANK_SHARE,
+    _angle_problem,
+    _projected_actions,
+    held_out_error,
+    non_smooth_shares,
+    rank_by_refinement,
+    rbf_smooth_functions,
+    refine_constraint,
+)
 from cclearn.experiments._common import projection_errors, trial_seeds
 from cclearn.experiments.toy import toy_trial
-from cclearn.systems import ThreeLinkArm, make_arm, make_toy
+from cclearn.systems import ThreeLinkArm, make_arm, make_point_on_surface, make_toy
 
 
 def _arm_problem(kind, n_basis):
@@ -20,19 +31,26 @@ def _arm_problem(kind, n_basis):
     return data, model, spectral.left[:, :k]
 
 
+@pytest.mark.parametrize("removal", [0.0, 0.3])
 @pytest.mark.parametrize(
     "kind, n_basis", [("state_dependent", 5), ("state_independent", 1), ("vector_field", 5)]
 )
-def test_analytic_jacobian_and_system_match_finite_differences(kind, n_basis):
+def test_analytic_jacobian_and_system_match_finite_differences(kind, n_basis, removal):
     data, model, smooth = _arm_problem(kind, n_basis)
-    evaluate, system, features, start = _angle_problem(model, data.X, data.U, smooth)
+    evaluate, system, features, start = _angle_problem(model, data.X, data.U, smooth, removal)
     theta = start + 0.05 * np.random.default_rng(0).standard_normal(start.shape)
     evaluated = evaluate(theta)
     n, q = data.U.shape
-    raw = np.einsum("nqp,nm->nqpm", evaluated.g, features).reshape(n, q, -1)
-    # J = (I − Z Zᵀ) J_v, applied to every action column
+    assert evaluated.residuals.shape == (n, 2 * q if removal else q)
+    g_v = evaluated.g[:, :q]
+    if removal:  # the removal block's factors are −√μ times those of v
+        assert_allclose(evaluated.g[:, q:], -np.sqrt(removal) * g_v)
+    raw = np.einsum("nqp,nm->nqpm", g_v, features).reshape(n, q, -1)
+    # J = (I − Z Zᵀ) J_v, applied to every action column (and −√μ J_v below it)
     dense = raw - np.einsum("nk,kqp->nqp", smooth, np.einsum("nk,nqp->kqp", smooth, raw))
-    dense = dense.reshape(n * q, -1)
+    if removal:
+        dense = np.concatenate([dense, -np.sqrt(removal) * raw], axis=1)
+    dense = dense.reshape(evaluated.residuals.size, -1)
     numeric = np.empty_like(dense)
     h = 1e-6
     for j in range(theta.size):
@@ -53,6 +71,60 @@ def test_refined_constraint_is_never_worse_on_its_objective():
     result = refine_constraint(model, data.X, data.U, smooth)
     assert result.cost_after <= result.cost_before
     assert result.coefficients.shape == (3, smooth.shape[1])
+
+
+def _removal_objective(model, X, U, smooth, removal):
+    projected = _projected_actions(model, X, U)
+    unexplained = np.sum((projected - smooth @ (smooth.T @ projected)) ** 2)
+    return (unexplained + removal * np.sum((U - projected) ** 2)) / np.sum(U**2)
+
+
+@pytest.mark.parametrize("kind, n_basis", [("state_dependent", 5), ("vector_field", 5)])
+def test_refinement_with_removal_lowers_its_objective_and_reports_E(kind, n_basis):
+    data, model, smooth = _arm_problem(kind, n_basis)
+    before = _removal_objective(model, data.X, data.U, smooth, 0.05)
+    start_E = _removal_objective(model, data.X, data.U, smooth, 0.0)
+    result = refine_constraint(model, data.X, data.U, smooth, removal=0.05)
+    assert _removal_objective(model, data.X, data.U, smooth, 0.05) <= before
+    # the costs it reports are E alone, before and after
+    assert_allclose(result.cost_before, start_E, rtol=1e-10)
+    assert_allclose(result.cost_after, _removal_objective(model, data.X, data.U, smooth, 0.0))
+
+
+def test_selection_refinement_with_removal_lowers_its_objective():
+    arm = ThreeLinkArm()
+    train = make_arm("xz", 10, random_state=1)
+    step1 = NullSpaceComponent(30, random_state=0).fit(train.X, train.U)
+    U_ts, U_ns = step1.decompose(train.X, train.U)
+    selection = ConstraintModel("selection", jacobian=arm.jacobian, random_state=0)
+    selection.fit(train.X, U_ns, U_ts)
+    spectral, k = step1._smooth_coordinates(train.X)
+    smooth = spectral.left[:, :k]
+    before = _removal_objective(selection, train.X, train.U, smooth, 0.05)
+    refine_constraint(selection, train.X, train.U, smooth, removal=0.05)
+    assert _removal_objective(selection, train.X, train.U, smooth, 0.05) <= before + 1e-15
+
+
+def test_the_removal_term_keeps_the_true_row_of_the_sphere():
+    """The plain rule drops the sphere's one row on this seed: E cannot see the refined
+    row tilt into null-space motion, which it then takes out (the row's share of
+    non-smooth motion falls below RANK_SHARE). Weighing the motion taken out keeps the
+    row that takes out the least, and the rows kept are then refined on E alone
+    (measured with ``benchmarks/sphere_kinds.py --refine-removal``)."""
+    data = make_point_on_surface(30, 3, "sphere", random_state=0)
+    test = make_point_on_surface(30, 3, "sphere", random_state=1000)
+    step1 = NullSpaceComponent(16, linear_features=True, task_weight="auto", random_state=0)
+    U_ns = step1.fit(data.X, data.U).predict(data.X)
+    full = ConstraintModel("vector_field", 1, linear_features=True, n_constraints=2)
+    full.set_params(random_state=0).fit(data.X, U_ns, data.U - U_ns)
+    smooth = rbf_smooth_functions(data.X, 200, True, 0)
+    plain, _ = rank_by_refinement(copy.deepcopy(full), data.X, data.U, smooth)
+    kept, result = rank_by_refinement(full, data.X, data.U, smooth, removal=0.01)
+    assert plain.n_constraints_ == 0
+    assert kept.n_constraints_ == 1
+    shares = non_smooth_shares(result.rank_costs, result.rank_energies)
+    assert shares[0] > 4 * RANK_SHARE and shares[1] < RANK_SHARE
+    assert projection_errors(kept.predict_projection(test.X), test)["nppe"] < 0.01
 
 
 def test_refinement_recovers_learn_lambda_far_below_the_paper():

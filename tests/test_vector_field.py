@@ -199,3 +199,51 @@ def test_a_refinement_basis_without_a_refinement_is_refused(tmp_path):
         assert run.returncode == 2, run.stderr
         assert len(run.stderr.strip().splitlines()) == 1 and "refine" in run.stderr
         assert not (tmp_path / "m.npz").exists()
+
+
+def test_refine_removal_is_recorded_saved_and_validated(tmp_path):
+    train, test = _sphere(0, n_trajectories=10)
+    options = dict(
+        n_basis=8,
+        linear_features=True,
+        refine="rank",
+        refine_basis=30,
+        constraint=ConstraintModel("vector_field", 1, linear_features=True),
+        random_state=0,
+    )
+    model = ProjectionLearner(refine_removal=0.01, **options).fit(train.X, train.U)
+    assert model.refinement_["removal"] == 0.01
+    assert "removal" not in ProjectionLearner(**options).fit(train.X, train.U).refinement_
+    model.save(tmp_path / "m.npz")
+    again = cclearn.load(tmp_path / "m.npz")
+    assert again.refine_removal == 0.01
+    assert_array_equal(again.predict_projection(test.X), model.predict_projection(test.X))
+    for bad in (-0.1, float("nan"), "some"):
+        with pytest.raises(ValueError, match="refine_removal"):
+            ProjectionLearner(refine_removal=bad, **options).fit(train.X, train.U)
+    # only the refinement's choice of S uses it: refused where S is not chosen so
+    for other in (dict(refine=True), dict(refine="auto"), dict(n_constraints=1)):
+        fixed = {**options, **other}
+        if "n_constraints" in other:
+            fixed["constraint"] = ConstraintModel(
+                "vector_field", 1, linear_features=True, n_constraints=1
+            )
+            del fixed["n_constraints"]
+        with pytest.raises(ValueError, match="refine_removal=0.01 weighs the motion"):
+            ProjectionLearner(refine_removal=0.01, **fixed).fit(train.X, train.U)
+
+
+def test_the_command_line_passes_refine_removal_and_refuses_it_without_rank(tmp_path):
+    train, _ = _sphere(0, n_trajectories=10)
+    base = _fit_command(tmp_path, train) + ["--n-basis", "8", "--out", str(tmp_path / "m.npz")]
+    recipe = ["--kind", "vector_field", "--linear-features", "--constraint-basis", "1"]
+    recipe += ["--refine", "rank", "--refine-basis", "30", "--refine-removal", "0.01"]
+    run = subprocess.run(base + recipe, capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
+    assert cclearn.load(tmp_path / "m.npz").refinement_["removal"] == 0.01
+    for extra in (["--refine-removal", "0.01"], ["--no-task-part", "--refine-removal", "1"]):
+        run = subprocess.run(base + extra, capture_output=True, text=True)
+        assert run.returncode == 2, run.stderr
+        assert len(run.stderr.strip().splitlines()) == 1 and "refine" in run.stderr
+    run = subprocess.run(base + ["--refine-removal", "-1"], capture_output=True, text=True)
+    assert run.returncode == 2 and "Traceback" not in run.stderr

@@ -32,6 +32,7 @@ from ._validation import (
     check_actions,
     check_choice,
     check_matrix,
+    check_nonnegative_float,
     check_positive_int,
     check_same_rows,
     make_rng,
@@ -136,6 +137,16 @@ default="state_dependent"
         is large, the refinement's criterion is lower at wrong rows than at the true one;
         a richer basis puts its minimum back at the truth (on a whole sphere: 200
         functions, ``benchmarks/sphere_kinds.py``).
+    refine_removal : float, default=0.0
+        With ``refine="rank"``: μ ≥ 0, the weight of the motion each row tried takes out
+        of u, added to the refinement's criterion while S is chosen
+        (:func:`cclearn._refine.refine_rank`); the rows kept are then refined on the
+        criterion alone. The criterion cannot see a row take out null-space motion
+        (smooth), so a tilted true row can take out much more motion than the task
+        motion it explains, and fail the rule's share; the term keeps the row that takes
+        out the least. 0 is the plain rule; 0.01 gets S right on a sphere in R⁴ from 30
+        trajectories, where the plain rule drops the row (``benchmarks/sphere_kinds.py
+        --refine-removal``). Refused unless S is chosen by ``refine="rank"``.
     null_space : NullSpaceComponent or None, default=None
         Step 1 as an unfitted estimator, whose every parameter is then reachable as
         ``null_space__<name>``; None builds it from ``n_basis``, ``linear_features``,
@@ -215,6 +226,7 @@ default="state_dependent"
         method: str = "iterative",
         refine: str | bool = "auto",
         refine_basis: int | None = None,
+        refine_removal: float = 0.0,
         null_space: NullSpaceComponent | None = None,
         constraint: ConstraintModel | ClosedFormConstraint | None = None,
     ):
@@ -234,6 +246,7 @@ default="state_dependent"
         self.method = method
         self.refine = refine
         self.refine_basis = refine_basis
+        self.refine_removal = refine_removal
         self.null_space = null_space
         self.constraint = constraint
 
@@ -374,6 +387,15 @@ default="state_dependent"
                     f"{_method_of(constraint)!r}, kind={constraint.kind!r}); give "
                     "refine='auto' with the iterative step 2, or leave refine_basis None."
                 )
+        chooses_rank = refine and self.refine == "rank" and constraint.n_constraints is None
+        if check_nonnegative_float(self.refine_removal, "refine_removal") > 0 and not chooses_rank:
+            raise ValueError(
+                f"refine_removal={self.refine_removal!r} weighs the motion taken out while "
+                f"the refinement chooses S, and this fit does not (refine={self.refine!r}, "
+                f"method={_method_of(constraint)!r}, n_constraints="
+                f"{constraint.n_constraints!r}); give refine='rank' without n_constraints, "
+                "or leave refine_removal 0."
+            )
         _log.info("step 1: null-space component u_ns, eq. (5) (%d samples)", X.shape[0])
         null_space.fit(X, U)
         if self.constraint is None:  # step 2's basis follows step 1's choice
@@ -452,6 +474,8 @@ default="state_dependent"
             }
             if self.refine_basis is not None:  # RBFs of its own; step 1 left as it was
                 self.refinement_["smooth_basis"] = int(self.refine_basis)
+            if float(self.refine_removal) > 0:
+                self.refinement_["removal"] = float(self.refine_removal)
             if result.rank_costs is not None:
                 self.refinement_["rank_costs"] = result.rank_costs.tolist()
                 self.refinement_["rank_energies"] = result.rank_energies.tolist()
@@ -477,6 +501,7 @@ default="state_dependent"
             basis_from=step2,
             smooth_basis=self.refine_basis,
             linear_features=self.linear_features,
+            removal=float(self.refine_removal),
         )
         constraint.identifiability_ = step2.identifiability_
         self.constraint_ = constraint

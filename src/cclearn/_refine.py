@@ -151,7 +151,7 @@ class Refinement:
     rank_energies: NDArray[np.float64] | None = None
 
 
-def _angle_problem(constraint, X, U, smooth):
+def _angle_problem(constraint, X, U, smooth, removal: float = 0.0):
     """E(θ) for the constant and state-dependent kinds, with its Gauss–Newton system.
 
     Row s at x_n spans the same space as its raw vector a_s,n = R_s â(W_s β(x_n)) together
@@ -168,6 +168,10 @@ def _angle_problem(constraint, X, U, smooth):
 
         JᵀJ = J_vᵀJ_v − (ZᵀJ_v)ᵀ(ZᵀJ_v),    Jᵀr = J_vᵀ r.
 
+    With ``removal`` = μ > 0 the residuals gain a block √μ (u_n − v_n), the motion the rows
+    take out (:func:`refine_constraint`); its Jacobian is −√μ J_v, so JᵀJ gains μ J_vᵀJ_v
+    and Jᵀr becomes J_vᵀ(r − √μ r₂), r₂ the new block.
+
     Returns ``evaluate`` (weights of shape (S·D, M), D = Q − 1 angles or Q field entries,
     → StructuredResiduals with r and g), ``system`` (→ JᵀJ, Jᵀr), the features β and the
     start.
@@ -179,6 +183,7 @@ def _angle_problem(constraint, X, U, smooth):
     frames = constraint.frames_
     field = constraint.kind == "vector_field"
     start = np.array(constraint.weights_, dtype=np.float64).reshape(n_rows * n_angles, -1)
+    root = float(np.sqrt(removal))
 
     def evaluate(weights) -> StructuredResiduals:
         n, q = U.shape
@@ -212,14 +217,25 @@ def _angle_problem(constraint, X, U, smooth):
         v_d = np.einsum("nr,nrk->nk", v, d_flat).reshape(n, n_rows, n_angles)
         second = np.swapaxes(pinv, 1, 2)[:, :, :, None] * v_d[:, None, :, :]
         g = -(first + second).reshape(n, q, -1)
-        return StructuredResiduals(v - smooth @ (smooth.T @ v), g)
+        residuals = v - smooth @ (smooth.T @ v)
+        if removal > 0:  # the motion taken out, u − v, weighted by √μ
+            return StructuredResiduals(
+                np.concatenate([residuals, root * (U - v)], axis=1),
+                np.concatenate([g, -root * g], axis=1),
+            )
+        return StructuredResiduals(residuals, g)
 
     def system(evaluated: StructuredResiduals):
         g, residuals = evaluated.g, evaluated.residuals
+        if removal > 0:  # J_v from the first block; Jᵀr = J_vᵀ(r − √μ r₂)
+            q = U.shape[1]
+            g, residuals = g[:, :q], residuals[:, :q] - root * residuals[:, q:]
         n, q, p = g.shape
         # J_vᵀJ_v from its Kronecker structure (Σ_n g_nᵀg_n ⊗ β_nβ_nᵀ, blockwise): a
         # fifth of the products of the dense rowsᵀrows it replaces, in 40 % less time
         hessian = kronecker_gram(g, features)
+        if removal > 0:
+            hessian *= 1.0 + removal
         # ZᵀJ_v needs the rows of J_v, (n, Q·P·M); the projection acts on the sample
         # axis, per column
         rows = np.einsum("nqp,nm->nqpm", g, features).reshape(n, -1)
@@ -235,7 +251,7 @@ def _angle_problem(constraint, X, U, smooth):
     return evaluate, system, features, start
 
 
-def refine_constraint(constraint, X, U, smooth) -> Refinement:
+def refine_constraint(constraint, X, U, smooth, removal: float = 0.0) -> Refinement:
     """Refine a fitted :class:`~cclearn.ConstraintModel` in place (see the module notes).
 
     Parameters
@@ -248,12 +264,23 @@ def refine_constraint(constraint, X, U, smooth) -> Refinement:
         Observed actions (validated).
     smooth : ndarray of shape (n_samples, k)
         Orthonormal columns: the smooth functions of x that may explain Ñ u.
+    removal : float, default=0
+        μ ≥ 0: minimise E(θ) + μ Σ‖u − Ñ_θ u‖², the non-smooth motion left plus μ times
+        the motion the rows take out. E alone is flat along rows that also take out
+        null-space motion (smooth, so E does not see it go); the term keeps, among rows
+        that leave equally little non-smooth motion, the one that takes out the least,
+        as a constraint does (used by :func:`rank_by_refinement` to choose S). With
+        μ > 0 the costs returned are still E, before and after (after may then be the
+        higher).
 
     Returns
     -------
     Refinement
     """
     total = float(np.sum(U**2))
+    root = float(np.sqrt(removal))
+    if removal > 0:
+        E_before = _unexplained_share(_projected_actions(constraint, X, U), smooth, total)
     if constraint.kind == "selection":
         jacobians = call_jacobian(constraint.jacobian, X, constraint.n_action_, constraint.n_task_)
         shape = np.shape(constraint.selection_)
@@ -264,7 +291,10 @@ def refine_constraint(constraint, X, U, smooth) -> Refinement:
         def unexplained(theta):
             rows = selection_rows(orthonormal(theta), jacobians)
             projected = U - np.einsum("nsq,nsr,nr->nq", rows, rows, U)
-            return (projected - smooth @ (smooth.T @ projected)).ravel()
+            residuals = (projected - smooth @ (smooth.T @ projected)).ravel()
+            if removal > 0:
+                return np.concatenate([residuals, root * (U - projected).ravel()])
+            return residuals
 
         start = np.ravel(constraint.selection_)
         before = float(np.sum(unexplained(start) ** 2)) / total
@@ -274,7 +304,7 @@ def refine_constraint(constraint, X, U, smooth) -> Refinement:
         if after <= before:
             constraint.selection_ = orthonormal(result.x)
     else:
-        evaluate, system, features, start = _angle_problem(constraint, X, U, smooth)
+        evaluate, system, features, start = _angle_problem(constraint, X, U, smooth, removal)
         before = float(np.sum(evaluate(start).residuals ** 2)) / total
         # our Levenberg–Marquardt with the projected Gauss–Newton system: MINPACK's dense
         # QR took ~1 s per iteration at 400 parameters and 7,500 residuals
@@ -286,13 +316,23 @@ def refine_constraint(constraint, X, U, smooth) -> Refinement:
             constraint.weights_ = result.weights.reshape(np.shape(constraint.weights_))
     rows = constraint._rows(X)  # the kept fit: refined, or the step-2 one if no better
     projected = U - np.einsum("nsq,nsr,nr->nq", rows, rows, U)
-    return Refinement(before, min(after, before), n_evaluations, reason, (smooth.T @ projected).T)
+    coefficients = (smooth.T @ projected).T
+    if removal > 0:
+        E_after = _unexplained_share(projected, smooth, total)
+        return Refinement(E_before, E_after, n_evaluations, reason, coefficients)
+    return Refinement(before, min(after, before), n_evaluations, reason, coefficients)
 
 
 def _projected_actions(constraint, X, U) -> NDArray[np.float64]:
     """Ñ(x_n) u_n for the fitted ``constraint``, shape (n_samples, n_action)."""
     rows = constraint._rows(X)
     return U - np.einsum("nsq,nsr,nr->nq", rows, rows, U)
+
+
+def _unexplained_share(projected, smooth, total: float) -> float:
+    """E: the share of ``total`` (Σ‖u‖²) in Ñ u (``projected``) outside the span of the
+    orthonormal columns ``smooth``."""
+    return float(np.sum((projected - smooth @ (smooth.T @ projected)) ** 2)) / total
 
 
 def held_out_error(smooth, Y, n_folds: int) -> float:
@@ -528,6 +568,7 @@ def refine_rank(
     update_null_space: bool = True,
     smooth_basis: int | None = None,
     linear_features: bool = False,
+    removal: float = 0.0,
 ):
     """Choose S with the refinement's criterion (beyond the paper; see the module notes).
 
@@ -567,6 +608,11 @@ def refine_rank(
     smooth_basis, linear_features
         As in :func:`refine_with_null_space`: RBFs of their own instead of step 1's
         basis (step 1 is then left as it is).
+    removal : float, default=0
+        μ ≥ 0: the rows tried are refined with μ times the motion they take out
+        (:func:`refine_constraint`), which keeps a row from tilting into null-space
+        motion that E cannot see it take, and the rows kept are then refined on E alone
+        (:func:`rank_by_refinement`). 0 is the plain rule.
 
     Returns
     -------
@@ -576,7 +622,7 @@ def refine_rank(
         Of that fit, with ``rank_costs`` and ``rank_energies``; for S = 0,
         ``cost_before`` = ``cost_after`` = E(0).
     """
-    for name, value in (("share", share), ("tol", tol)):
+    for name, value in (("share", share), ("tol", tol), ("removal", removal)):
         if isinstance(value, bool) or not isinstance(value, (int, float, np.floating)):
             raise ValueError(f"{name} must be a finite number >= 0; got {value!r}.")
         if not (np.isfinite(value) and value >= 0):
@@ -585,18 +631,24 @@ def refine_rank(
     with single_threaded_blas():
         if smooth_basis is not None:
             smooth = rbf_smooth_functions(X, smooth_basis, linear_features, random_state)
-            return rank_by_refinement(full, X, U, smooth, share, tol)
+            return rank_by_refinement(full, X, U, smooth, share, tol, removal=removal)
         spectral, k, costs, choice = _smooth_functions(null_space, basis_from, X, U)
-        kept, result = rank_by_refinement(full, X, U, spectral.left[:, :k], share, tol)
+        kept, result = rank_by_refinement(
+            full, X, U, spectral.left[:, :k], share, tol, removal=removal
+        )
     _finish(result, null_space, spectral, costs, choice, update_null_space)
     return kept, result
 
 
-def rank_by_refinement(full, X, U, smooth, share=RANK_SHARE, tol=RANK_TOL, stop=True):
+def rank_by_refinement(
+    full, X, U, smooth, share=RANK_SHARE, tol=RANK_TOL, stop=True, removal: float = 0.0
+):
     """The rule of :func:`refine_rank` on given smooth functions (its parameters).
 
     With ``stop=False`` every row of ``full`` is refined and recorded, and the rule only
-    chooses which are kept (for measuring its margins: ``benchmarks/``).
+    chooses which are kept (for measuring its margins: ``benchmarks/``). With
+    ``removal`` = μ > 0 each trial is refined with μ times the motion its rows take out
+    (:func:`refine_constraint`), and the rows kept are then refined on E alone.
 
     Returns
     -------
@@ -612,7 +664,7 @@ def rank_by_refinement(full, X, U, smooth, share=RANK_SHARE, tol=RANK_TOL, stop=
     rank_costs, rank_energies, searching = [unexplained], [1.0], True
     for n_rows in range(1, full.n_constraints_ + 1):
         part = first_rows(full, n_rows)
-        trial = refine_constraint(part, X, U, smooth)
+        trial = refine_constraint(part, X, U, smooth, removal)
         energy = float(np.sum(_projected_actions(part, X, U) ** 2)) / total
         rank_costs.append(trial.cost_after)
         rank_energies.append(energy)
@@ -623,6 +675,9 @@ def rank_by_refinement(full, X, U, smooth, share=RANK_SHARE, tol=RANK_TOL, stop=
                 break
         if searching:
             kept, result = part, trial
+    if removal > 0 and kept.n_constraints_ > 0:
+        # μ chose S; the rows kept go to E's own minimum from where μ left them
+        result = refine_constraint(kept, X, U, smooth)
     result.rank_costs, result.rank_energies = np.array(rank_costs), np.array(rank_energies)
     return kept, result
 

@@ -177,6 +177,16 @@ def _task_weight(value: str) -> float | str:
     "--kind vector_field --linear-features --constraint-basis 1 --refine rank "
     "--task-weight auto, M = 200).",
 )
+@click.option(
+    "--refine-removal",
+    type=click.FloatRange(min=0),
+    default=0.0,
+    show_default=True,
+    metavar="MU",
+    help="With --refine rank: weigh the motion each row tried takes out of u by MU while "
+    "the refinement chooses S (ProjectionLearner's refine_removal; the rows kept are then "
+    "refined without it). 0 is the plain rule.",
+)
 @quiet_option
 def fit(
     data: Path,
@@ -196,6 +206,7 @@ def fit(
     constraint_basis: int | None,
     linear_features: bool,
     refine_basis: int | None,
+    refine_removal: float,
     quiet: bool,
 ) -> None:
     """Fit a model to states and actions in DATA and save it.
@@ -212,11 +223,12 @@ def fit(
     """
     started = time.perf_counter()
     check_folder(model_path)
-    if no_task_part and refine_basis is not None:
-        raise CliError(
-            "--refine-basis needs a task part to refine against; it does not go with "
-            "--no-task-part."
-        )
+    for given, option in ((refine_basis is not None, "basis"), (refine_removal > 0, "removal")):
+        if no_task_part and given:
+            raise CliError(
+                f"--refine-{option} needs a task part to refine against; it does not go "
+                "with --no-task-part."
+            )
     X, U = read_columns(data, states, actions, min_rows=2, delimiter=delimiter)
     progress = Progress.for_rows(X.shape[0], quiet, started)
     progress.step(f"read {X.shape[0]} rows from {data}")
@@ -244,6 +256,7 @@ def fit(
             task_weight=task_weight,
             refine=False if refine == "off" else refine,
             refine_basis=refine_basis,
+            refine_removal=refine_removal,
             random_state=seed,
             **step2,
         )
