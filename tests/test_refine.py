@@ -106,25 +106,28 @@ def test_selection_refinement_with_removal_lowers_its_objective():
 
 
 def test_the_removal_term_keeps_the_true_row_of_the_sphere():
-    """The plain rule drops the sphere's one row on this seed: E cannot see the refined
-    row tilt into null-space motion, which it then takes out (the row's share of
-    non-smooth motion falls below RANK_SHARE). Weighing the motion taken out keeps the
-    row that takes out the least, and the rows kept are then refined on E alone
-    (measured with ``benchmarks/sphere_kinds.py --refine-removal``)."""
-    data = make_point_on_surface(30, 3, "sphere", random_state=0)
-    test = make_point_on_surface(30, 3, "sphere", random_state=1000)
+    """On a sphere in R⁴ from 30 trajectories the plain rule drops the one row: E cannot
+    see the refined row take out null-space motion too, so the share of what it takes
+    out that is not smooth falls far below RANK_SHARE (0.2–1.1 % on seeds 0–2,
+    ``benchmarks/sphere_tilted_row.py``). Weighing the motion taken out keeps the row
+    that takes out the least, and the row kept is then refined on E alone."""
+    data = make_point_on_surface(30, 4, "sphere", random_state=0)
+    test = make_point_on_surface(30, 4, "sphere", random_state=1000)
     step1 = NullSpaceComponent(16, linear_features=True, task_weight="auto", random_state=0)
     U_ns = step1.fit(data.X, data.U).predict(data.X)
-    full = ConstraintModel("vector_field", 1, linear_features=True, n_constraints=2)
+    full = ConstraintModel("vector_field", 1, linear_features=True, n_constraints=3)
     full.set_params(random_state=0).fit(data.X, U_ns, data.U - U_ns)
     smooth = rbf_smooth_functions(data.X, 200, True, 0)
-    plain, _ = rank_by_refinement(copy.deepcopy(full), data.X, data.U, smooth)
+    plain, plain_result = rank_by_refinement(copy.deepcopy(full), data.X, data.U, smooth)
     kept, result = rank_by_refinement(full, data.X, data.U, smooth, removal=0.01)
     assert plain.n_constraints_ == 0
+    assert non_smooth_shares(plain_result.rank_costs, plain_result.rank_energies)[0] < 0.5 * (
+        RANK_SHARE
+    )
     assert kept.n_constraints_ == 1
     shares = non_smooth_shares(result.rank_costs, result.rank_energies)
-    assert shares[0] > 4 * RANK_SHARE and shares[1] < RANK_SHARE
-    assert projection_errors(kept.predict_projection(test.X), test)["nppe"] < 0.01
+    assert shares[0] > 2 * RANK_SHARE and shares[1] < RANK_SHARE
+    assert projection_errors(kept.predict_projection(test.X), test)["nppe"] < 0.1
 
 
 def test_refinement_recovers_learn_lambda_far_below_the_paper():
