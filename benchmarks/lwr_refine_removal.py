@@ -4,8 +4,8 @@ Run on demand:  python benchmarks/lwr_refine_removal.py [--constraint position_t
     [--trials 4 5 0 1] [--removal 0.01] [--jobs 2]
 
 Runs ``cclearn.experiments.lwr.lwr_trial`` (the trials of ``cclearn reproduce lwr``, seeded
-as there: trial k of seed 0) with the refinement's rank search as published (μ = 0) and
-with ``removal`` = μ, and prints per trial the S chosen and the NPPE of learn Λ, refined.
+as there: trial k of seed 0) with ``refine_removal`` 0, as published, and μ, and prints per
+trial the S chosen and the NPPE of learn Λ, refined.
 The default trials of ``position_tilt`` are the first two in which the published run took
 a sixth row (4 and 5) and two in which it did not.
 """
@@ -13,21 +13,16 @@ a sixth row (4 and 5) and two in which it did not.
 from __future__ import annotations
 
 import argparse
-import functools
 
 from joblib import Parallel, delayed
 
 from cclearn.experiments._common import trial_seeds
+from cclearn.experiments.lwr import lwr_trial
 
 
 def _trial(seed: int, constraint: str, removal: float) -> tuple[int, float]:
     """S and NPPE of cclearn's learn Λ on one trial, its rank search given ``removal``."""
-    from cclearn._refine import refine_rank
-    from cclearn.experiments import lwr
-
-    # the experiment calls refine_rank by this name; give it the removal for this trial
-    lwr.refine_rank = functools.partial(refine_rank, removal=removal)
-    result = lwr.lwr_trial(seed, constraint)["lambda_refined"]
+    result = lwr_trial(seed, constraint, refine_removal=removal)["lambda_refined"]
     return int(result["n_constraints"]), float(result["nppe"])
 
 

@@ -26,7 +26,7 @@ import argparse
 import numpy as np
 
 from cclearn import NullSpaceComponent
-from cclearn._refine import RANK_SHARE, rbf_smooth_functions
+from cclearn._refine import RANK_SHARE, _unexplained_share, rbf_smooth_functions
 from cclearn.systems import make_point_on_surface
 
 DEFAULT_CASES = (
@@ -39,12 +39,6 @@ DEFAULT_CASES = (
     "5:150:400",
     "5:150:1200",
 )
-
-
-def unexplained_share(smooth: np.ndarray, Y: np.ndarray) -> float:
-    """Share of Σ‖Y‖² outside the span of the orthonormal columns ``smooth``."""
-    residual = Y - smooth @ (smooth.T @ Y)
-    return float(np.sum(residual**2)) / max(float(np.sum(Y**2)), 1e-300)
 
 
 def _span(values) -> str:
@@ -85,8 +79,11 @@ def main() -> None:
             ).fit(data.X, data.U)
             smooth = rbf_smooth_functions(data.X, n_basis, True, seed)
             columns.add(smooth.shape[1])
-            truth.append(unexplained_share(smooth, data.U_ts))
-            estimate.append(unexplained_share(smooth, data.U - step1.predict(data.X)))
+            truth.append(_unexplained_share(data.U_ts, smooth, float(np.sum(data.U_ts**2))))
+            task_estimate = data.U - step1.predict(data.X)
+            estimate.append(
+                _unexplained_share(task_estimate, smooth, float(np.sum(task_estimate**2)))
+            )
         print(
             f"| {n_action} | {n_trajectories} | {n_basis} | {_span(columns)} | "
             f"{min(truth):.3f}–{max(truth):.3f} | {min(estimate):.3f}–{max(estimate):.3f} |",

@@ -32,6 +32,7 @@ from cclearn import ConstraintModel, NullSpaceComponent
 from cclearn._refine import (
     RANK_SHARE,
     _projected_actions,
+    _unexplained_share,
     first_rows,
     rank_by_refinement,
     rbf_smooth_functions,
@@ -46,7 +47,7 @@ def _taken_and_share(row, X, U, smooth, E_before: float) -> tuple[float, float, 
     total = float(np.sum(U**2))
     projected = _projected_actions(row, X, U)
     taken = 1.0 - float(np.sum(projected**2)) / total
-    E = float(np.sum((projected - smooth @ (smooth.T @ projected)) ** 2)) / total
+    E = _unexplained_share(projected, smooth, total)
     return taken, E, (E_before - E) / max(taken, 1e-300)
 
 
@@ -75,7 +76,7 @@ def main() -> None:
         full.set_params(random_state=seed).fit(X, U_ns, U - U_ns)
         truth = ConstraintModel("vector_field", 1, linear_features=True, n_constraints=1)
         truth.set_params(random_state=seed).fit(X, data.U_ns, data.U_ts)
-        E0 = float(np.sum((U - smooth @ (smooth.T @ U)) ** 2)) / float(np.sum(U**2))
+        E0 = _unexplained_share(U, smooth, float(np.sum(U**2)))
         rows = {"from step 2, E alone": first_rows(full, 1), "from the truth, E alone": truth}
         with_removal = first_rows(full, 1)
         refine_constraint(with_removal, X, U, smooth, removal=args.removal)

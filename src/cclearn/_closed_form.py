@@ -90,7 +90,6 @@ from sklearn.utils.validation import check_is_fitted
 from ._base import ActionEstimator
 from ._directions import orthonormal_rows
 from ._kinds import ConstraintKind, make_kind
-from ._optimize import single_threaded_blas
 from ._step2 import (
     KINDS,
     ConstraintPredictions,
@@ -99,6 +98,7 @@ from ._step2 import (
     varying_task_part,
     warn_if_unidentifiable,
 )
+from ._threads import single_threaded_blas
 from ._validation import (
     check_nonnegative_float,
     make_rng,

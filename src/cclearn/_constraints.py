@@ -54,7 +54,6 @@ from ._optimize import (
     StructuredResiduals,
     minimise,
     screen_and_refine,
-    single_threaded_blas,
     summarise_reasons,
 )
 from ._step2 import (
@@ -65,6 +64,7 @@ from ._step2 import (
     varying_task_part,
     warn_if_unidentifiable,
 )
+from ._threads import single_threaded_blas
 from ._validation import (
     check_choice,
     check_nonnegative_int,

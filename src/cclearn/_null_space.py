@@ -85,8 +85,8 @@ from ._optimize import (
     minimise,
     screen_and_refine,
     screening_subset,
-    single_threaded_blas,
 )
+from ._threads import single_threaded_blas
 from ._validation import (
     check_actions,
     check_matrix,

@@ -32,8 +32,6 @@ from numpy.typing import NDArray
 from scipy.linalg.blas import dsyrk
 from scipy.linalg.lapack import dpotrf, dpotrs, dtrtrs
 
-from ._threads import single_threaded_blas
-
 __all__ = [
     "LMResult",
     "SCREEN_SAMPLES",
@@ -47,7 +45,6 @@ __all__ = [
     "mirror_upper",
     "screen_and_refine",
     "screening_subset",
-    "single_threaded_blas",
     "summarise_reasons",
 ]
 

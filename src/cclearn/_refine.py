@@ -61,8 +61,8 @@ from ._optimize import (
     kronecker_gram,
     minimise,
     mirror_upper,
-    single_threaded_blas,
 )
+from ._threads import single_threaded_blas
 from ._validation import make_rng
 
 __all__ = [
@@ -314,8 +314,7 @@ def refine_constraint(constraint, X, U, smooth, removal: float = 0.0) -> Refinem
         after, n_evaluations, reason = result.cost / total, result.n_iter, result.reason
         if after <= before:
             constraint.weights_ = result.weights.reshape(np.shape(constraint.weights_))
-    rows = constraint._rows(X)  # the kept fit: refined, or the step-2 one if no better
-    projected = U - np.einsum("nsq,nsr,nr->nq", rows, rows, U)
+    projected = _projected_actions(constraint, X, U)  # the kept fit: refined, or step 2's
     coefficients = (smooth.T @ projected).T
     if removal > 0:
         E_after = _unexplained_share(projected, smooth, total)
@@ -658,7 +657,7 @@ def rank_by_refinement(
         Of that fit, with ``rank_costs`` and ``rank_energies`` of every row tried.
     """
     total = max(float(np.sum(U**2)), 1e-300)
-    unexplained = float(np.sum((U - smooth @ (smooth.T @ U)) ** 2)) / total
+    unexplained = _unexplained_share(U, smooth, total)
     kept = first_rows(full, 0)
     result = Refinement(unexplained, unexplained, 0, "no_constraint", (smooth.T @ U).T)
     rank_costs, rank_energies, searching = [unexplained], [1.0], True

@@ -15,7 +15,7 @@ from sklearn.utils.validation import check_is_fitted
 
 from ._kinds import ConstraintKind, make_kind
 from ._linalg import column_space, null_space_projection
-from ._optimize import single_threaded_blas
+from ._threads import single_threaded_blas
 from ._validation import (
     check_actions,
     check_choice,

@@ -1,8 +1,9 @@
 """One-thread contexts for BLAS and OpenMP, without rescanning the process each time.
 
 ``threadpoolctl.threadpool_limits`` finds the thread pools anew on every entry by reading
-the process's loaded libraries (``/proc/self/maps`` on Linux): about 4 ms, entered up to
-seven times a fit, which was a quarter of the toy system's 0.13 s fit. A
+the process's loaded libraries (``/proc/self/maps`` on Linux), and a fit enters such a
+context seven times: ``python benchmarks/thread_limits.py`` measured 3.0 ms an entry
+against 0.015 ms here, and the toy system's fit at 0.116 s against 0.090 s. A
 :class:`threadpoolctl.ThreadpoolController` made once does that scan once; its ``limit``
 sets and restores the same pools.
 """

@@ -89,6 +89,7 @@ def lwr_trial(
     n_basis: int = 100,
     constraint_basis: int | None = None,
     task_weight: float | str = TASK_WEIGHT,
+    refine_removal: float = 0.0,
 ) -> dict[str, Any]:
     """One trial for one constraint.
 
@@ -108,6 +109,10 @@ def lwr_trial(
         protocol). A small one makes learn α fast (for the tests).
     task_weight : float or "auto", default=TASK_WEIGHT
         Step 1's ``task_weight`` (:class:`~cclearn.ProjectionLearner`).
+    refine_removal : float, default=0.0
+        The ``removal`` of cclearn's learn Λ (:func:`cclearn._refine.refine_rank`, as
+        ``ProjectionLearner(refine_removal=…)``); 0 is what ``cclearn reproduce lwr``
+        runs.
 
     Returns
     -------
@@ -145,7 +150,7 @@ def lwr_trial(
     full.fit(train.X, U_ns, U_ts)
     step1 = copy.deepcopy(alpha.null_space_)
     models["lambda_refined"], _ = refine_rank(
-        full, step1, train.X, train.U, random_state=model_seed
+        full, step1, train.X, train.U, random_state=model_seed, removal=refine_removal
     )
     refined = time.perf_counter()
     models["lambda_tol"] = ConstraintModel(**selection).fit(train.X, U_ns, U_ts)
