@@ -3,6 +3,10 @@ closed-form step 2 on the same arm data, and a PolicyLearner fit.
 
 Run on demand:  python benchmarks/bench_fit.py [--repeats 5] [--skip-large]
 
+The ``-threads`` cases fit the same models with ``n_jobs=2`` (step 1's fold paths and the
+screening of starts in two threads; ``benchmarks/fit_threads.py`` alternates the two
+settings in one process and checks that the models are identical).
+
 Prints a Markdown table: median and spread of wall-clock seconds over the repeats, and the
 peak resident memory of the process after each case (the 100,000-point case runs in its own
 process so that its memory is its own). Below it, the 2,500-point arm fit split into its
@@ -26,9 +30,11 @@ import numpy as np
 CASES = {
     "toy": "toy system, 150 points, 2-D action, 16 basis functions",
     "arm": "three-link arm, 2,500 points, 3-D action, 100 basis functions",
+    "arm-threads": "the same, in two threads (n_jobs=2: the same model)",
     "arm-closed": "the same, step 2 in closed form (method='closed_form')",
     "policy": "PolicyLearner on the arm's true u_ns, 2,500 points, 100 basis functions",
     "large": "three-link arm, 100,000 points, 3-D action, 100 basis functions",
+    "large-threads": "the same, in two threads (n_jobs=2)",
 }
 
 
@@ -61,7 +67,7 @@ def _data(case: str, seed: int):
 
     if case == "toy":
         return make_toy(150, "limit_cycle", random_state=seed), 16
-    if case in ("arm", "arm-closed", "policy"):
+    if case in ("arm", "arm-threads", "arm-closed", "policy"):
         return make_arm("xz", n_trajectories=50, random_state=seed), 100
     return make_arm("xz", n_trajectories=2000, random_state=seed), 100
 
@@ -85,7 +91,8 @@ def run_case(case: str, repeats: int) -> dict:
             found.append(-1)  # no constraints: marked "-" in the table
             continue
         method = "closed_form" if case == "arm-closed" else "iterative"
-        model = ProjectionLearner(n_basis=n_basis, method=method, random_state=seed)
+        n_jobs = 2 if case.endswith("-threads") else None
+        model = ProjectionLearner(n_basis=n_basis, method=method, random_state=seed, n_jobs=n_jobs)
         clock.marks.clear()
         start = time.perf_counter()
         model.fit(data.X, data.U)
@@ -118,9 +125,10 @@ def main() -> None:
         return
     rows = []
     for case in CASES:
-        if case == "large" and args.skip_large:
+        large = case.startswith("large")
+        if large and args.skip_large:
             continue
-        repeats = 1 if case == "large" else args.repeats
+        repeats = 1 if large else args.repeats
         out = subprocess.run(
             [sys.executable, __file__, "--case", case, "--repeats", str(repeats)],
             check=True,
@@ -137,14 +145,18 @@ def main() -> None:
             f"{t.max():.3f} | {_found(row['n_constraints'])} | {row['peak_mb']:.0f} |"
         )
     for row in rows:
-        if row["case"] == "arm":
+        if row["case"] in ("arm", "arm-threads"):
             medians = {
                 step: np.median([seconds.get(step, 0.0) for seconds in row["steps"]])
                 for step in STEPS.values()
             }
             parts = ", ".join(f"{step} {value:.2f} s" for step, value in medians.items())
             runs = len(row["steps"])
-            print(f"\nThree-link arm, 2,500 points, by step (medians of {runs} runs): {parts}")
+            threads = ", two threads" if row["case"] == "arm-threads" else ""
+            print(
+                f"\nThree-link arm, 2,500 points{threads}, by step (medians of {runs} runs): "
+                f"{parts}"
+            )
 
 
 if __name__ == "__main__":

@@ -106,6 +106,29 @@ def test_fit_with_a_task_weight(toy, tmp_path):
     assert model.null_space_.n_basis_ == 8 and model.n_constraints_ == 1
 
 
+def test_fit_in_two_threads_saves_the_same_model(toy, tmp_path):
+    model_path = tmp_path / "threads.npz"
+    result = run(
+        "fit", toy["csv"], "--states", "x0,x1", "--actions", "u0,u1", "--out", model_path,
+        "--n-basis", 8, "--jobs", 2,
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    threaded, single = cclearn.load(model_path), cclearn.load(toy["model"])
+    assert threaded.n_jobs == 2 and threaded.null_space_.n_jobs == 2
+    X = toy["data"].X
+    assert np.array_equal(threaded.predict_projection(X), single.predict_projection(X))
+    assert np.array_equal(threaded.null_space_.weights_, single.null_space_.weights_)
+
+
+def test_fit_refuses_no_threads(toy, tmp_path):
+    result = run(
+        "fit", toy["csv"], "--states", "x0,x1", "--actions", "u0,u1", "--out",
+        tmp_path / "m.npz", "--jobs", 0,
+    )  # fmt: skip
+    assert_one_line_error(result, "--jobs")
+    assert not (tmp_path / "m.npz").exists()
+
+
 @pytest.mark.parametrize("value", ["-1", "large", "nan"])
 def test_fit_refuses_a_bad_task_weight(toy, tmp_path, value):
     result = run(

@@ -64,9 +64,10 @@ from ._step2 import (
     varying_task_part,
     warn_if_unidentifiable,
 )
-from ._threads import single_threaded_blas
+from ._threads import single_threaded_blas, thread_map
 from ._validation import (
     check_choice,
+    check_n_jobs,
     check_nonnegative_int,
     check_positive_int,
     make_rng,
@@ -192,8 +193,9 @@ class _VectorFit:
         residuals, _ = vector_residuals(alpha, self.U_ns, self.W_ts, "combined")
         return float(np.sum(residuals**2))
 
-    def run(self, n_restarts, screen_iter: int, max_iter: int, rng) -> _Vector:
-        """Fit the vector from the kind's starts and return it with its iterations."""
+    def run(self, n_restarts, screen_iter: int, max_iter: int, rng, n_jobs=None) -> _Vector:
+        """Fit the vector from the kind's starts (in ``n_jobs`` threads, see
+        :func:`~cclearn._threads.thread_map`) and return it with its iterations."""
         starts = self.kind.vector_starts(
             self.free, self.U_ns, self.W_ts, self.objective, n_restarts, rng
         )
@@ -208,13 +210,15 @@ class _VectorFit:
                 screen_iter=screen_iter,
                 refine_iter=max_iter,
                 cost_floor=self.floor,
+                n_jobs=n_jobs,
             )
             result = screened.result
             return self._vector(starts[screened.index], result.weights, screened.n_iter, result)
-        fits = [
-            minimise(*self.problem(start), max_iter=max_iter, cost_floor=self.floor)
-            for start in starts
-        ]
+        fits = thread_map(
+            lambda start: minimise(*self.problem(start), max_iter=max_iter, cost_floor=self.floor),
+            starts,
+            n_jobs,
+        )
         best = min(range(len(starts)), key=lambda i: self.rank_value(fits[i], starts[i]))
         n_iter = sum(fit.n_iter for fit in fits)
         return self._vector(starts[best], fits[best].weights, n_iter, fits[-1])
@@ -273,6 +277,11 @@ default="state_dependent"
     max_iter : int, default=50
         Cap on iterations of each final fit.
     random_state : int, RandomState instance or None, default=None
+    n_jobs : int or None, default=None
+        Threads for the starts of each vector, fitted independently of one another (their
+        screening, or their fits where they are not screened). None is one thread (unless
+        a :func:`joblib.parallel_config` context sets it), −1 every CPU. The fitted model
+        is the same, bit for bit, for every value.
 
     Attributes
     ----------
@@ -342,6 +351,7 @@ default="state_dependent"
         screen_iter: int = 10,
         max_iter: int = 50,
         random_state=None,
+        n_jobs: int | None = None,
     ):
         self.kind = kind
         self.n_basis = n_basis
@@ -356,6 +366,7 @@ default="state_dependent"
         self.screen_iter = screen_iter
         self.max_iter = max_iter
         self.random_state = random_state
+        self.n_jobs = n_jobs
 
     # ----------------------------------------------------------------- validation
     def _check_params(self) -> None:
@@ -365,6 +376,7 @@ default="state_dependent"
         check_nonnegative_int(self.n_restarts, "n_restarts")
         check_positive_int(self.screen_iter, "screen_iter")
         check_positive_int(self.max_iter, "max_iter")
+        check_n_jobs(self.n_jobs)
 
     # ------------------------------------------------------------------ fitting
     def fit(self, X: ArrayLike, U_ns: ArrayLike, U_ts: ArrayLike | None = None) -> ConstraintModel:
@@ -465,7 +477,9 @@ default="state_dependent"
                 fit = _VectorFit(
                     kind, design, previous, rows, U_ns, U_ts, self.objective, 1e-20 * rule.unit
                 )
-                vector = fit.run(self.n_restarts, self.screen_iter, self.max_iter, rng)
+                vector = fit.run(
+                    self.n_restarts, self.screen_iter, self.max_iter, rng, self.n_jobs
+                )
             tried.append(vector)
             candidate = np.concatenate([previous, vector.alpha[:, None, :]], axis=1)
             terms.append(objective_terms(candidate, U_ns, U_ts))

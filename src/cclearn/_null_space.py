@@ -72,6 +72,7 @@ from __future__ import annotations
 
 import copy
 import functools
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -86,10 +87,11 @@ from ._optimize import (
     screen_and_refine,
     screening_subset,
 )
-from ._threads import single_threaded_blas
+from ._threads import single_threaded_blas, thread_map
 from ._validation import (
     check_actions,
     check_matrix,
+    check_n_jobs,
     check_nonnegative_float,
     check_nonnegative_int,
     check_positive_int,
@@ -383,6 +385,18 @@ class _Path:
         return self.spectral.to_weights(result.weights)
 
 
+@dataclass
+class _FoldFit:
+    """The model of one fold path at its chosen stage (see ``_fit_folds``)."""
+
+    weights: NDArray[np.float64]
+    rank: int
+    complete: bool  # the chosen stage is the last of a path followed to the end
+    cost: float  # held-out cost of eq. (5) over the block's Σ‖u‖²
+    held_out_energy: float
+    n_iter: int
+
+
 def _rank_options(U) -> dict:
     """Stopping tests of every fit of eq. (5) on the rows of U."""
     return {"ftol": 1e-12, "xtol": 1e-12, "cost_floor": 1e-24 * float(np.sum(U**2))}
@@ -450,6 +464,11 @@ class NullSpaceComponent(ActionEstimator):
         0 is the paper's objective.
     random_state : int, RandomState instance or None, default=None
         Seeds k-means and the random starts.
+    n_jobs : int or None, default=None
+        Threads for the parts of the fit that are independent of one another: the fold
+        paths and the screening of the first stage's starts. None is one thread (unless a
+        :func:`joblib.parallel_config` context sets it), −1 every CPU. The fitted model is
+        the same, bit for bit, for every value; only the time changes.
 
     Attributes
     ----------
@@ -524,6 +543,7 @@ class NullSpaceComponent(ActionEstimator):
         min_energy: float = 0.01,
         task_weight: float = 0.0,
         random_state=None,
+        n_jobs: int | None = None,
     ):
         self.n_basis = n_basis
         self.linear_features = linear_features
@@ -538,8 +558,10 @@ class NullSpaceComponent(ActionEstimator):
         self.min_energy = min_energy
         self.task_weight = task_weight
         self.random_state = random_state
+        self.n_jobs = n_jobs
 
     def _check_params(self) -> None:
+        check_n_jobs(self.n_jobs)
         for n_basis in _candidates(self.n_basis):
             check_positive_int(n_basis, "n_basis")
         for width in _candidates(self.width_scale):
@@ -656,8 +678,7 @@ class NullSpaceComponent(ActionEstimator):
         stages = spectral_stages(spectral, self.first_rcond, self.growth, self.rcond)
         start, n_iter = self._first_stage(features, U, stages[0], rng, task_weight)
         edges = np.linspace(0, n_samples, self.n_folds + 1).astype(int)
-        fold_weights, ranks, reasons, fold_costs = [], [], [], []
-        held_out_energy = []
+        folds = []  # (training rows, held-out rows), the subsets drawn in order
         subsampled = False
         for lo, hi in zip(edges[:-1], edges[1:], strict=True):
             train = np.r_[0:lo, hi:n_samples]
@@ -667,6 +688,10 @@ class NullSpaceComponent(ActionEstimator):
                 subsampled = True
             if len(held) > VALIDATION_SAMPLES:
                 held = np.sort(rng.choice(held, VALIDATION_SAMPLES, replace=False))
+            folds.append((train, held))
+
+        def fit_fold(fold) -> _FoldFit:
+            train, held = fold
             F_held, U_held = features[held], U[held]
             path = _Path(
                 self,
@@ -687,14 +712,18 @@ class NullSpaceComponent(ActionEstimator):
                 weights, cost = refined, refined_cost
             else:
                 weights, cost = path.weights[best], costs[best]
-            n_iter += path.n_iter
-            fold_weights.append(weights)
-            ranks.append(path.ranks[best])
-            reasons.append(
-                "max_rank" if best == len(path.weights) - 1 and path.complete else "rank_selected"
-            )
-            held_out_energy.append(float(np.sum(U_held**2)))
-            fold_costs.append(cost / max(held_out_energy[-1], 1e-300))
+            complete = best == len(path.weights) - 1 and path.complete
+            energy = float(np.sum(U_held**2))
+            relative = cost / max(energy, 1e-300)
+            return _FoldFit(weights, path.ranks[best], complete, relative, energy, path.n_iter)
+
+        fits = thread_map(fit_fold, folds, self.n_jobs)  # the paths are independent
+        n_iter += sum(fit.n_iter for fit in fits)
+        fold_weights = [fit.weights for fit in fits]
+        ranks = [fit.rank for fit in fits]
+        reasons = ["max_rank" if fit.complete else "rank_selected" for fit in fits]
+        held_out_energy = [fit.held_out_energy for fit in fits]
+        fold_costs = [fit.cost for fit in fits]
         # a fold model whose held-out cost is far above the best fold's landed in another
         # basin (measured on the linear toy policy: exact folds beside folds at 1e-3)
         fold_costs_arr = np.array(fold_costs)
@@ -782,6 +811,7 @@ class NullSpaceComponent(ActionEstimator):
             refine_iter=3 * self.max_iter,
             subset_size=None,  # the rows are already a subset
             choose=functools.partial(self._choose, Z=Z, U=U_rows),
+            n_jobs=self.n_jobs,
             **_rank_options(U_rows),
         )
         weights = spectral.to_weights(screened.result.weights)

@@ -29,8 +29,14 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.linalg.blas import dsyrk
-from scipy.linalg.lapack import dpotrf, dpotrs, dtrtrs
+
+from ._lapack import (
+    cholesky_lower,
+    cholesky_solve_lower,
+    syrk_upper,
+    triangular_solve_transposed,
+)
+from ._threads import thread_map
 
 __all__ = [
     "LMResult",
@@ -149,11 +155,9 @@ def gauss_newton_system(
     for start in range(0, n_samples, block):  # blocks of samples bound the memory
         stop = min(start + block, n_samples)
         rows = np.einsum("nkp,nm->nkpm", g[start:stop], features[start:stop]).reshape(-1, n_params)
-        # the upper triangle of rowsᵀrows by BLAS syrk (rows.T is Fortran-ordered: no
-        # copy), written into zeros so that the lower triangle is known to be 0
-        upper = dsyrk(
-            1.0, rows.T, trans=0, c=np.zeros((n_params, n_params), order="F"), overwrite_c=1
-        )
+        # the upper triangle of rowsᵀrows by BLAS syrk, written into zeros so that the
+        # lower triangle is known to be 0 (without the GIL: fold paths run in threads)
+        upper = syrk_upper(rows)
         if hessian is None:
             hessian = upper
         else:
@@ -249,22 +253,23 @@ class _DampedSystem:
         H̃ + λI is formed without λI: the diagonal is shifted in a copy (the same values
         as adding λ times the identity). LAPACK is called directly: these systems are
         small and solved thousands of times a fit, where SciPy's checking wrappers cost
-        more than the factorisation (the same routines, so the same numbers).
+        more than the factorisation (the same routines, so the same numbers), and
+        through :mod:`cclearn._lapack`, which releases the GIL.
         """
         if lam in self._trials:
             return self._trials[lam]
         shifted = self._shifted
         shifted[...] = self.hessian
         shifted.flat[:: len(self.diagonal) + 1] = self.diagonal + lam
-        factor, info = dpotrf(shifted, lower=1, clean=0, overwrite_a=1)
+        info = cholesky_lower(shifted)  # L in the lower triangle of ``shifted``
         trial = None
-        if info == 0:  # else not positive definite (info > 0), or invalid input
-            step = -dpotrs(factor, self.gradient, lower=1)[0]
+        if info == 0:  # else not positive definite (info > 0)
+            step = -cholesky_solve_lower(shifted, self.gradient)
             # q = L⁻¹p for Moré's update of λ, solved as the transposed system of the
-            # upper triangular Lᵀ (f2py copies factor.T to Fortran order): the call that
+            # upper triangular Lᵀ, copied to Fortran order: the call that
             # scipy.linalg.solve_triangular makes for a C-ordered L, whose rounding the
             # fits were tuned with, without its checks, which cost more than the solve
-            q = dtrtrs(factor.T, step, lower=0, trans=1)[0]
+            q = triangular_solve_transposed(np.asfortranarray(shifted.T), step)
             trial = (step, _norm(q))
         self._trials[lam] = trial
         return trial
@@ -476,6 +481,7 @@ def screen_and_refine(
     refine_iter: int,
     subset_size: int | None = SCREEN_SAMPLES,
     choose: Callable[[Sequence[LMResult]], int] = lowest_cost,
+    n_jobs: int | None = None,
     **options,
 ) -> Screened:
     """Fit every start briefly on a random subset of rows, refine the chosen one on all.
@@ -504,6 +510,9 @@ def screen_and_refine(
         starts are already built on a subset it drew itself).
     choose : callable, default=lowest_cost
         Maps the screening results (in the order of ``starts``) to the chosen index.
+    n_jobs : int or None, default=None
+        Threads for the screening runs (:func:`cclearn._threads.thread_map`): the same
+        results for every value. ``problem`` must be safe to call from several threads.
     **options
         Passed to :func:`minimise` (``cost_floor``, ``ftol``, ``xtol``).
 
@@ -512,10 +521,12 @@ def screen_and_refine(
     Screened
     """
     rows = slice(None) if subset_size is None else screening_subset(n_rows, rng, subset_size)
-    screened = []
-    for start in starts:
+
+    def screen(start) -> LMResult:
         evaluate, features, weights = problem(start, rows)
-        screened.append(minimise(evaluate, features, weights, max_iter=screen_iter, **options))
+        return minimise(evaluate, features, weights, max_iter=screen_iter, **options)
+
+    screened = thread_map(screen, starts, n_jobs)
     index = choose(screened)
     evaluate, features, _ = problem(starts[index], slice(None))
     refined = minimise(

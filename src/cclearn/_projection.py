@@ -32,6 +32,7 @@ from ._validation import (
     check_actions,
     check_choice,
     check_matrix,
+    check_n_jobs,
     check_nonnegative_float,
     check_positive_int,
     check_same_rows,
@@ -155,6 +156,12 @@ default="state_dependent"
         Step 2 as an unfitted estimator (``constraint__<name>``); None builds it from
         ``method``, ``kind``, ``constraint_basis``, ``objective``, ``rank_objective``,
         ``n_constraints``, ``tol`` and ``jacobian``.
+    n_jobs : int or None, default=None
+        Threads for the independent parts of steps 1 and 2 (see
+        :class:`NullSpaceComponent` and :class:`ConstraintModel`): None is one thread
+        (unless a :func:`joblib.parallel_config` context sets it), −1 every CPU. The
+        fitted model is the same, bit for bit, for every value. A given step whose own
+        ``n_jobs`` is None takes this one.
 
     Notes
     -----
@@ -166,7 +173,7 @@ default="state_dependent"
     the given estimator's own method). Two links between the steps hold as before:
 
     * ``random_state`` seeds each step whose own ``random_state`` is None (a step with
-      its own seed keeps it);
+      its own seed keeps it), and ``n_jobs`` likewise sets its threads;
     * a step 2 built from the arguments takes step 1's chosen ``n_basis_`` (unless
       ``constraint_basis`` is set) and ``width_scale_``; a given step 2 keeps its own
       ``n_basis`` and ``width_scale``.
@@ -229,6 +236,7 @@ default="state_dependent"
         refine_removal: float = 0.0,
         null_space: NullSpaceComponent | None = None,
         constraint: ConstraintModel | ClosedFormConstraint | None = None,
+        n_jobs: int | None = None,
     ):
         self.kind = kind
         self.n_basis = n_basis
@@ -249,6 +257,7 @@ default="state_dependent"
         self.refine_removal = refine_removal
         self.null_space = null_space
         self.constraint = constraint
+        self.n_jobs = n_jobs
 
     def set_params(self, **params) -> ProjectionLearner:
         """Set parameters, nested ones of a given step included (``null_space__max_iter``).
@@ -283,6 +292,7 @@ default="state_dependent"
                 n_restarts=self.n_restarts,
                 task_weight=self.task_weight,
                 random_state=int(seeds[0]),
+                n_jobs=self.n_jobs,
             )
         else:
             null_space = self._given_step("null_space", (NullSpaceComponent,), int(seeds[0]))
@@ -321,6 +331,7 @@ default="state_dependent"
             jacobian=self.jacobian,
             width_scale=width_scale,
             random_state=int(seeds[1]),
+            n_jobs=self.n_jobs,
         )
         return null_space, constraint
 
@@ -355,6 +366,8 @@ default="state_dependent"
         step = clone(template)
         if step.random_state is None:
             step.set_params(random_state=seed)
+        if getattr(step, "n_jobs", None) is None and "n_jobs" in step.get_params(deep=False):
+            step.set_params(n_jobs=self.n_jobs)
         return step
 
     # -------------------------------------------------------------------- fitting
@@ -371,6 +384,7 @@ default="state_dependent"
         self
         """
         self._record_names(X, U=U)
+        check_n_jobs(self.n_jobs)
         X = check_matrix(X, "X")
         U = check_actions(U, "U")
         check_same_rows(X=X, U=U)

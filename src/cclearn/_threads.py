@@ -6,13 +6,26 @@ context seven times: ``python benchmarks/thread_limits.py`` measured 3.0 ms an e
 against 0.015 ms here, and the toy system's fit at 0.116 s against 0.090 s. A
 :class:`threadpoolctl.ThreadpoolController` made once does that scan once; its ``limit``
 sets and restores the same pools.
+
+:func:`thread_map` runs independent parts of one fit (step 1's fold paths, the screening
+of starts) in threads: the BLAS and LAPACK calls they spend their time in release the GIL
+(:mod:`cclearn._lapack`, NumPy's), and each part keeps one BLAS thread, so the result is
+the same, bit for bit, for every number of threads.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterable
+from concurrent.futures import ThreadPoolExecutor
+from typing import TypeVar
+
+from joblib import effective_n_jobs
 from threadpoolctl import ThreadpoolController
 
-__all__ = ["single_threaded", "single_threaded_blas"]
+__all__ = ["single_threaded", "single_threaded_blas", "thread_map"]
+
+_Item = TypeVar("_Item")
+_Result = TypeVar("_Result")
 
 _controller: ThreadpoolController | None = None
 
@@ -41,3 +54,24 @@ def single_threaded_blas():
     3.5 s on the three-link-arm benchmark). Parallelism belongs to the trials instead.
     """
     return single_threaded("blas")
+
+
+def thread_map(
+    function: Callable[[_Item], _Result], items: Iterable[_Item], n_jobs: int | None
+) -> list[_Result]:
+    """``[function(item) for item in items]``, in up to ``n_jobs`` threads.
+
+    ``n_jobs`` counts as in joblib (and scikit-learn): None is 1 unless a
+    :func:`joblib.parallel_config` context says otherwise, −1 is every CPU, −2 all but
+    one. With one thread, or one item, no pool is started. The results are in the order
+    of ``items``; the first exception raised by ``function`` is raised here.
+
+    ``function`` must not share mutable state between items, nor draw random numbers
+    (draw them before, in order, so that the result does not depend on the threads).
+    """
+    items = list(items)
+    workers = min(len(items), effective_n_jobs(n_jobs))
+    if workers <= 1:
+        return [function(item) for item in items]
+    with ThreadPoolExecutor(max_workers=workers, thread_name_prefix="cclearn") as pool:
+        return list(pool.map(function, items))

@@ -27,6 +27,7 @@ __all__ = [
     "check_nonnegative_int",
     "check_nonnegative_float",
     "check_positive_real",
+    "check_n_jobs",
     "check_matrix_rows",
     "check_actions",
     "check_random_state_value",
@@ -191,6 +192,18 @@ def check_positive_real(value: Any, name: str) -> float:
     if value <= 0:
         raise ValueError(f"{name} must be > 0; got {value!r}.")
     return float(value)
+
+
+def check_n_jobs(value: Any, name: str = "n_jobs") -> int | None:
+    """Check a thread count as joblib counts them: None, or a non-zero integer (−1 every
+    CPU, −2 all but one, ...); return it (an int, or None)."""
+    if value is None:
+        return None
+    if not _is_count(value) or value == 0:
+        raise ValueError(
+            f"{name} must be None or a non-zero integer (-1 for every CPU); got {value!r}."
+        )
+    return int(value)
 
 
 def check_matrix_rows(

@@ -60,10 +60,16 @@ def _is_recording_form(args: Sequence[str]) -> bool:
     return False
 
 
-def _constraint_model(kind, n_basis, n_constraints, method, tol, seed, linear_features=False):
+def _constraint_model(
+    kind, n_basis, n_constraints, method, tol, seed, linear_features=False, jobs=None
+):
     """Step 2: fitted alone for actions without a task part (``--no-task-part``), or
     given to the ProjectionLearner (``--linear-features``, which step 2 needs too)."""
-    step2 = ClosedFormConstraint if method == "closed_form" else ConstraintModel
+    threads = {}
+    if method == "closed_form":
+        step2 = ClosedFormConstraint
+    else:
+        step2, threads = ConstraintModel, {"n_jobs": jobs}
     return step2(
         kind,
         n_basis,
@@ -71,6 +77,7 @@ def _constraint_model(kind, n_basis, n_constraints, method, tol, seed, linear_fe
         tol=tol,
         linear_features=linear_features,
         random_state=seed,
+        **threads,
     )
 
 
@@ -187,6 +194,15 @@ def _task_weight(value: str) -> float | str:
     "the refinement chooses S (ProjectionLearner's refine_removal; the rows kept are then "
     "refined without it). 0 is the plain rule.",
 )
+@click.option(
+    "--jobs",
+    type=click.IntRange(min=1),
+    default=1,
+    show_default=True,
+    metavar="N",
+    help="Threads for the independent parts of the fit (step 1's fold paths, the "
+    "screening of starts): the model is the same for every N, only the time changes.",
+)
 @quiet_option
 def fit(
     data: Path,
@@ -207,6 +223,7 @@ def fit(
     linear_features: bool,
     refine_basis: int | None,
     refine_removal: float,
+    jobs: int,
     quiet: bool,
 ) -> None:
     """Fit a model to states and actions in DATA and save it.
@@ -233,8 +250,9 @@ def fit(
     progress = Progress.for_rows(X.shape[0], quiet, started)
     progress.step(f"read {X.shape[0]} rows from {data}")
     if no_task_part:
+        basis = constraint_basis or n_basis
         model = _constraint_model(
-            kind, constraint_basis or n_basis, n_constraints, method, tol, seed, linear_features
+            kind, basis, n_constraints, method, tol, seed, linear_features, jobs
         )
     else:
         if linear_features:  # step 2 is given whole: its basis takes x too
@@ -258,6 +276,7 @@ def fit(
             refine_basis=refine_basis,
             refine_removal=refine_removal,
             random_state=seed,
+            n_jobs=jobs,
             **step2,
         )
     tic = time.perf_counter()

@@ -1,0 +1,206 @@
+"""SciPy's BLAS and LAPACK routines of the Levenberg–Marquardt solver, called without the GIL.
+
+SciPy's wrappers in :mod:`scipy.linalg.blas` and :mod:`scipy.linalg.lapack` hold the
+interpreter lock while the routine runs, so two fits (or two fold paths of one fit) in
+threads take turns: ``python benchmarks/thread_limits.py`` measured two threads running
+``dsyrk`` at 0.8× the speed of one. SciPy also exports the very same routines, for
+compiled extensions, as C function pointers in :mod:`scipy.linalg.cython_blas` and
+:mod:`scipy.linalg.cython_lapack` (``__pyx_capi__``); :mod:`ctypes` calls a C function
+pointer with the lock released. The routines are the ones the wrappers call, in the same
+library, with the same arguments, so the results are the same to the last bit
+(``tests/test_lapack.py`` checks each against its SciPy wrapper).
+
+Only what :mod:`cclearn._optimize` needs is here: the upper triangle of RᵀR (``dsyrk``), the
+Cholesky factorisation (``dpotrf``), its solve (``dpotrs``) and a triangular solve
+(``dtrtrs``), all in double precision, with the 32-bit integers of SciPy's LAPACK.
+"""
+
+from __future__ import annotations
+
+import ctypes
+
+import numpy as np
+import scipy.linalg.cython_blas as _cython_blas
+import scipy.linalg.cython_lapack as _cython_lapack
+from numpy.typing import NDArray
+
+__all__ = ["cholesky_lower", "cholesky_solve_lower", "syrk_upper", "triangular_solve_transposed"]
+
+_capsule_name = ctypes.pythonapi.PyCapsule_GetName
+_capsule_name.restype = ctypes.c_char_p
+_capsule_name.argtypes = [ctypes.py_object]
+_capsule_pointer = ctypes.pythonapi.PyCapsule_GetPointer
+_capsule_pointer.restype = ctypes.c_void_p
+_capsule_pointer.argtypes = [ctypes.py_object, ctypes.c_char_p]
+
+_INT = ctypes.POINTER(ctypes.c_int)
+_DOUBLE = ctypes.POINTER(ctypes.c_double)
+_ARRAY = ctypes.c_void_p  # the address of an array's first element
+_FLAG = ctypes.c_char_p  # a one-letter Fortran CHARACTER argument
+
+
+def _routine(module, name: str, *argtypes):
+    """The routine ``name`` exported by ``module`` as a ctypes function (lock released)."""
+    capsule = module.__pyx_capi__[name]
+    address = _capsule_pointer(capsule, _capsule_name(capsule))
+    return ctypes.CFUNCTYPE(None, *argtypes)(address)
+
+
+# the Fortran signatures (every argument by reference)
+_dsyrk = _routine(
+    _cython_blas, "dsyrk", _FLAG, _FLAG, _INT, _INT, _DOUBLE, _ARRAY, _INT, _DOUBLE, _ARRAY, _INT
+)
+_dpotrf = _routine(_cython_lapack, "dpotrf", _FLAG, _INT, _ARRAY, _INT, _INT)
+_dpotrs = _routine(_cython_lapack, "dpotrs", _FLAG, _INT, _INT, _ARRAY, _INT, _ARRAY, _INT, _INT)
+_dtrtrs = _routine(
+    _cython_lapack, "dtrtrs", _FLAG, _FLAG, _FLAG, _INT, _INT, _ARRAY, _INT, _ARRAY, _INT, _INT
+)
+
+
+def _int(value: int) -> ctypes.c_int:
+    return ctypes.c_int(int(value))
+
+
+def _square(matrix: NDArray[np.float64], name: str) -> int:
+    if (
+        matrix.dtype != np.float64
+        or matrix.ndim != 2
+        or matrix.shape[0] != matrix.shape[1]
+        or not matrix.flags.f_contiguous
+    ):
+        raise ValueError(
+            f"{name} must be a square Fortran-ordered float64 matrix; got dtype "
+            f"{matrix.dtype}, shape {matrix.shape}."
+        )
+    return matrix.shape[0]
+
+
+def _right_hand_side(vector: NDArray[np.float64], n: int) -> NDArray[np.float64]:
+    if vector.shape != (n,):
+        raise ValueError(f"the right-hand side must have shape ({n},); got {vector.shape}.")
+    return np.array(vector, dtype=np.float64, copy=True)
+
+
+def syrk_upper(rows: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The upper triangle of rowsᵀrows, zeros below the diagonal.
+
+    What ``scipy.linalg.blas.dsyrk(1.0, rows.T, trans=0, c=zeros, overwrite_c=1)`` returns
+    for a C-ordered ``rows`` and Fortran-ordered zeros.
+
+    Parameters
+    ----------
+    rows : ndarray of shape (n, p), C-ordered float64
+
+    Returns
+    -------
+    ndarray of shape (p, p), Fortran-ordered
+    """
+    if rows.dtype != np.float64 or rows.ndim != 2 or not rows.flags.c_contiguous:
+        raise ValueError(
+            f"rows must be a C-ordered float64 matrix; got dtype {rows.dtype}, shape {rows.shape}."
+        )
+    n, p = rows.shape
+    out = np.zeros((p, p), order="F")
+    if n == 0 or p == 0:
+        return out
+    # rows.T (p × n) is Fortran-ordered with leading dimension p: C = 1·AAᵀ + 0·C, A = rowsᵀ
+    size, depth = _int(p), _int(n)
+    one, zero = ctypes.c_double(1.0), ctypes.c_double(0.0)
+    by = ctypes.byref
+    _dsyrk(
+        b"U",
+        b"N",
+        by(size),
+        by(depth),
+        by(one),
+        rows.ctypes.data,
+        by(size),
+        by(zero),
+        out.ctypes.data,
+        by(size),
+    )
+    return out
+
+
+def cholesky_lower(matrix: NDArray[np.float64]) -> int:
+    """Factorise ``matrix`` = L Lᵀ in place (``dpotrf``, lower); its upper triangle is left
+    as it was, as with ``scipy.linalg.lapack.dpotrf(..., lower=1, clean=0)``.
+
+    Parameters
+    ----------
+    matrix : ndarray of shape (n, n), Fortran-ordered float64
+        Overwritten by L in its lower triangle.
+
+    Returns
+    -------
+    int
+        LAPACK's ``info``: 0 on success, k > 0 if the leading minor of order k is not
+        positive definite.
+    """
+    n = _square(matrix, "matrix")
+    size, info = _int(n), _int(0)
+    by = ctypes.byref
+    _dpotrf(b"L", by(size), matrix.ctypes.data, by(size), by(info))
+    return info.value
+
+
+def cholesky_solve_lower(factor: NDArray[np.float64], vector: NDArray[np.float64]):
+    """x with L Lᵀ x = ``vector`` (``dpotrs``, lower), L from :func:`cholesky_lower`.
+
+    Parameters
+    ----------
+    factor : ndarray of shape (n, n), Fortran-ordered float64
+    vector : ndarray of shape (n,)
+
+    Returns
+    -------
+    ndarray of shape (n,)
+    """
+    n = _square(factor, "factor")
+    solution = _right_hand_side(vector, n)
+    size, columns, info = _int(n), _int(1), _int(0)
+    by = ctypes.byref
+    _dpotrs(
+        b"L",
+        by(size),
+        by(columns),
+        factor.ctypes.data,
+        by(size),
+        solution.ctypes.data,
+        by(size),
+        by(info),
+    )
+    return solution
+
+
+def triangular_solve_transposed(upper: NDArray[np.float64], vector: NDArray[np.float64]):
+    """x with Rᵀ x = ``vector``, R the upper triangle of ``upper`` (``dtrtrs``, upper,
+    transposed, non-unit diagonal); x = ``vector`` unchanged if R has a zero on its
+    diagonal, as LAPACK leaves it.
+
+    Parameters
+    ----------
+    upper : ndarray of shape (n, n), Fortran-ordered float64
+    vector : ndarray of shape (n,)
+
+    Returns
+    -------
+    ndarray of shape (n,)
+    """
+    n = _square(upper, "upper")
+    solution = _right_hand_side(vector, n)
+    size, columns, info = _int(n), _int(1), _int(0)
+    by = ctypes.byref
+    _dtrtrs(
+        b"U",
+        b"T",
+        b"N",
+        by(size),
+        by(columns),
+        upper.ctypes.data,
+        by(size),
+        solution.ctypes.data,
+        by(size),
+        by(info),
+    )
+    return solution
