@@ -127,9 +127,14 @@ def main() -> None:
     with threads.single_threaded_blas():
         for label, (call, calls) in work.items():
             print(f"| {label} | {_thread_ratio(call, calls):.2f} |")
-        upper = np.triu(dsyrk(1.0, rows.T, trans=0))
-        same = np.array_equal(upper, np.triu(rows.T @ rows))
-    print(f"\nNumPy's rows.T @ rows equals dsyrk's upper triangle bit for bit: {same}")
+        same = {}
+        for shape in ((2500, 200), (2000, 300), (500, 60)):  # the last two: step 1's sizes
+            other = rng.standard_normal(shape)
+            upper = np.triu(dsyrk(1.0, other.T, trans=0))
+            same[shape] = np.array_equal(upper, np.triu(other.T @ other))
+    print("\nNumPy's rows.T @ rows equals dsyrk's upper triangle bit for bit:")
+    for (n, p), equal in same.items():
+        print(f"  rows {n} x {p}: {equal}")
 
 
 if __name__ == "__main__":

@@ -92,21 +92,27 @@ def fit_arm(
     random_state: int = 0,
     timings: dict[str, float] | None = None,
     refine: bool = True,
+    n_jobs: int | None = None,
 ) -> tuple[ProjectionLearner, ConstraintModel]:
     """Fit "learn α" and, on its (ũ_ts, ũ_ns), "learn Λ"; return both models.
 
     ``refine`` applies :mod:`cclearn._refine` to both (``False``: the paper's method
     alone). ``timings``, if given, receives the seconds of each fit under ``"alpha"`` and
-    ``"lambda"`` (the latter step 2 and its refinement only).
+    ``"lambda"`` (the latter step 2 and its refinement only). ``n_jobs``: threads of each
+    fit (the same models for every value).
     """
     started = time.perf_counter()
     alpha = ProjectionLearner(
-        kind="state_dependent", n_basis=n_basis, random_state=random_state, refine=False
+        kind="state_dependent",
+        n_basis=n_basis,
+        random_state=random_state,
+        refine=False,
+        n_jobs=n_jobs,
     ).fit(X, U)
     alpha_seconds = time.perf_counter() - started
     started = time.perf_counter()
     # learn Λ on the paper's decomposition, before α's refinement, as arm_trial does
-    selection = _fit_lambda(alpha, X, U)
+    selection = _fit_lambda(alpha, X, U, n_jobs)
     lambda_seconds = time.perf_counter() - started
     if refine:
         started = time.perf_counter()
@@ -120,13 +126,14 @@ def fit_arm(
     return alpha, selection
 
 
-def _fit_lambda(alpha: ProjectionLearner, X, U) -> ConstraintModel:
+def _fit_lambda(alpha: ProjectionLearner, X, U, n_jobs: int | None = None) -> ConstraintModel:
     """Learn Λ on the decomposition of the α learner, with its step-2 seed."""
     U_ts, U_ns = alpha.decompose(X, U)
     return ConstraintModel(
         kind="selection",
         jacobian=ThreeLinkArm().jacobian,
         random_state=alpha.constraint_.random_state,
+        n_jobs=n_jobs,
     ).fit(X, U_ns, U_ts)
 
 

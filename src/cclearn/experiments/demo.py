@@ -102,8 +102,9 @@ def run(
         )
 
         seconds: dict[str, float] = {}
+        # one fit at a time, each in threads (every CPU): the same models as in one thread
         alpha, selection = fit_arm(
-            train.X, train.U, n_basis=n_basis, random_state=seed, timings=seconds
+            train.X, train.U, n_basis=n_basis, random_state=seed, timings=seconds, n_jobs=-1
         )
 
         U_ns_pred = alpha.predict_null_space(test.X)
