@@ -144,6 +144,26 @@ def cholesky_lower(matrix: NDArray[np.float64]) -> int:
     return info.value
 
 
+def _solve(routine, flags: tuple[bytes, ...], matrix, vector, name: str):
+    """x of one right-hand side by ``routine`` (``dpotrs`` or ``dtrtrs``, whose arguments
+    after the flags are n, nrhs, A, lda, B, ldb, info)."""
+    n = _square(matrix, name)
+    solution = _right_hand_side(vector, n)
+    size, columns, info = _int(n), _int(1), _int(0)
+    by = ctypes.byref
+    routine(
+        *flags,
+        by(size),
+        by(columns),
+        matrix.ctypes.data,
+        by(size),
+        solution.ctypes.data,
+        by(size),
+        by(info),
+    )
+    return solution
+
+
 def cholesky_solve_lower(factor: NDArray[np.float64], vector: NDArray[np.float64]):
     """x with L Lᵀ x = ``vector`` (``dpotrs``, lower), L from :func:`cholesky_lower`.
 
@@ -156,21 +176,7 @@ def cholesky_solve_lower(factor: NDArray[np.float64], vector: NDArray[np.float64
     -------
     ndarray of shape (n,)
     """
-    n = _square(factor, "factor")
-    solution = _right_hand_side(vector, n)
-    size, columns, info = _int(n), _int(1), _int(0)
-    by = ctypes.byref
-    _dpotrs(
-        b"L",
-        by(size),
-        by(columns),
-        factor.ctypes.data,
-        by(size),
-        solution.ctypes.data,
-        by(size),
-        by(info),
-    )
-    return solution
+    return _solve(_dpotrs, (b"L",), factor, vector, "factor")
 
 
 def triangular_solve_transposed(upper: NDArray[np.float64], vector: NDArray[np.float64]):
@@ -187,20 +193,4 @@ def triangular_solve_transposed(upper: NDArray[np.float64], vector: NDArray[np.f
     -------
     ndarray of shape (n,)
     """
-    n = _square(upper, "upper")
-    solution = _right_hand_side(vector, n)
-    size, columns, info = _int(n), _int(1), _int(0)
-    by = ctypes.byref
-    _dtrtrs(
-        b"U",
-        b"T",
-        b"N",
-        by(size),
-        by(columns),
-        upper.ctypes.data,
-        by(size),
-        solution.ctypes.data,
-        by(size),
-        by(info),
-    )
-    return solution
+    return _solve(_dtrtrs, (b"U", b"T", b"N"), upper, vector, "upper")
