@@ -57,6 +57,23 @@ def test_thread_map_keeps_the_order_and_runs_in_the_callers_thread_by_default():
     assert thread_map(lambda i: i, [], 2) == []
 
 
+def test_thread_count_counts_as_scikit_learn_and_ignores_joblib_backends():
+    import threading
+
+    from joblib import cpu_count, parallel_config
+
+    from cclearn._threads import thread_count, thread_map
+
+    assert thread_count(None) == 1 and thread_count(1) == 1 and thread_count(3) == 3
+    assert thread_count(-1) == cpu_count()
+    assert thread_count(-2) == max(1, cpu_count() - 1)
+    assert thread_count(-10_000) == 1
+    caller = threading.get_ident()
+    with parallel_config(backend="threading", n_jobs=4):  # a joblib context: not ours
+        idents = thread_map(lambda _: threading.get_ident(), range(4), None)
+    assert set(idents) == {caller}
+
+
 def test_thread_map_raises_what_the_function_raised():
     from cclearn._threads import thread_map
 

@@ -279,9 +279,9 @@ default="state_dependent"
     random_state : int, RandomState instance or None, default=None
     n_jobs : int or None, default=None
         Threads for the starts of each vector, fitted independently of one another (their
-        screening, or their fits where they are not screened). None is one thread (unless
-        a :func:`joblib.parallel_config` context sets it), −1 every CPU. The fitted model
-        is the same, bit for bit, for every value.
+        screening, or their fits where they are not screened). None is one thread, −1
+        every CPU (:func:`~cclearn._threads.thread_count`). The fitted model is the same,
+        bit for bit, for every value.
 
     Attributes
     ----------

@@ -466,9 +466,9 @@ class NullSpaceComponent(ActionEstimator):
         Seeds k-means and the random starts.
     n_jobs : int or None, default=None
         Threads for the parts of the fit that are independent of one another: the fold
-        paths and the screening of the first stage's starts. None is one thread (unless a
-        :func:`joblib.parallel_config` context sets it), −1 every CPU. The fitted model is
-        the same, bit for bit, for every value; only the time changes.
+        paths and the screening of the first stage's starts. None is one thread, −1 every
+        CPU (:func:`~cclearn._threads.thread_count`). The fitted model is the same, bit
+        for bit, for every value; only the time changes.
 
     Attributes
     ----------

@@ -158,10 +158,9 @@ default="state_dependent"
         ``n_constraints``, ``tol`` and ``jacobian``.
     n_jobs : int or None, default=None
         Threads for the independent parts of steps 1 and 2 (see
-        :class:`NullSpaceComponent` and :class:`ConstraintModel`): None is one thread
-        (unless a :func:`joblib.parallel_config` context sets it), −1 every CPU. The
-        fitted model is the same, bit for bit, for every value. A given step whose own
-        ``n_jobs`` is None takes this one.
+        :class:`NullSpaceComponent` and :class:`ConstraintModel`): None is one thread,
+        −1 every CPU. The fitted model is the same, bit for bit, for every value. A given
+        step whose own ``n_jobs`` is None takes this one.
 
     Notes
     -----

@@ -19,10 +19,10 @@ from collections.abc import Callable, Iterable
 from concurrent.futures import ThreadPoolExecutor
 from typing import TypeVar
 
-from joblib import effective_n_jobs
+from joblib import cpu_count
 from threadpoolctl import ThreadpoolController
 
-__all__ = ["single_threaded", "single_threaded_blas", "thread_map"]
+__all__ = ["single_threaded", "single_threaded_blas", "thread_count", "thread_map"]
 
 _Item = TypeVar("_Item")
 _Result = TypeVar("_Result")
@@ -56,21 +56,32 @@ def single_threaded_blas():
     return single_threaded("blas")
 
 
+def thread_count(n_jobs: int | None) -> int:
+    """Threads meant by ``n_jobs`` (see :func:`thread_map`), at least 1."""
+    if n_jobs is None:
+        return 1
+    if n_jobs < 0:
+        return max(1, cpu_count() + 1 + n_jobs)
+    return n_jobs
+
+
 def thread_map(
     function: Callable[[_Item], _Result], items: Iterable[_Item], n_jobs: int | None
 ) -> list[_Result]:
     """``[function(item) for item in items]``, in up to ``n_jobs`` threads.
 
-    ``n_jobs`` counts as in joblib (and scikit-learn): None is 1 unless a
-    :func:`joblib.parallel_config` context says otherwise, −1 is every CPU, −2 all but
-    one. With one thread, or one item, no pool is started. The results are in the order
-    of ``items``; the first exception raised by ``function`` is raised here.
+    ``n_jobs`` counts as in scikit-learn: None and 1 are one thread, −1 every CPU this
+    process may use (:func:`joblib.cpu_count`, which respects CPU affinity and container
+    limits), −2 all but one, and so on. The threads are local whatever joblib backend is
+    active (a Dask cluster's cores are not this process's). With one thread, or one item,
+    no pool is started. The results are in the order of ``items``; the first exception
+    raised by ``function`` is raised here.
 
     ``function`` must not share mutable state between items, nor draw random numbers
     (draw them before, in order, so that the result does not depend on the threads).
     """
     items = list(items)
-    workers = min(len(items), effective_n_jobs(n_jobs))
+    workers = min(len(items), thread_count(n_jobs))
     if workers <= 1:
         return [function(item) for item in items]
     with ThreadPoolExecutor(max_workers=workers, thread_name_prefix="cclearn") as pool:
