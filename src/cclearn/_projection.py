@@ -365,7 +365,9 @@ default="state_dependent"
         step = clone(template)
         if step.random_state is None:
             step.set_params(random_state=seed)
-        if getattr(step, "n_jobs", None) is None and "n_jobs" in step.get_params(deep=False):
+        # a step with no thread count of its own takes this one (ClosedFormConstraint has
+        # no n_jobs at all)
+        if step.get_params(deep=False).get("n_jobs", 0) is None:
             step.set_params(n_jobs=self.n_jobs)
         return step
 

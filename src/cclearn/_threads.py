@@ -51,7 +51,8 @@ def single_threaded_blas():
 
     The systems solved here are small (a few hundred unknowns); on a 2-core machine,
     waking BLAS threads for each of them made a constraint fit 4x slower (13.8 s against
-    3.5 s on the three-link-arm benchmark). Parallelism belongs to the trials instead.
+    3.5 s on the three-link-arm benchmark). Parallelism belongs to the trials, or to
+    independent parts of one fit (:func:`thread_map`), each with one BLAS thread.
     """
     return single_threaded("blas")
 

@@ -195,8 +195,9 @@ def check_positive_real(value: Any, name: str) -> float:
 
 
 def check_n_jobs(value: Any, name: str = "n_jobs") -> int | None:
-    """Check a thread count as joblib counts them: None, or a non-zero integer (−1 every
-    CPU, −2 all but one, ...); return it (an int, or None)."""
+    """Check a thread count as scikit-learn counts them: None, or a non-zero integer (−1
+    every CPU, −2 all but one, ...; see :func:`cclearn._threads.thread_count`); return it
+    (an int, or None)."""
     if value is None:
         return None
     if not _is_count(value) or value == 0:

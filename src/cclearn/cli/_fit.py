@@ -65,11 +65,9 @@ def _constraint_model(
 ):
     """Step 2: fitted alone for actions without a task part (``--no-task-part``), or
     given to the ProjectionLearner (``--linear-features``, which step 2 needs too)."""
-    threads = {}
-    if method == "closed_form":
-        step2 = ClosedFormConstraint
-    else:
-        step2, threads = ConstraintModel, {"n_jobs": jobs}
+    step2, threads = ConstraintModel, {"n_jobs": jobs}
+    if method == "closed_form":  # eigen-decompositions: nothing to run in threads
+        step2, threads = ClosedFormConstraint, {}
     return step2(
         kind,
         n_basis,
