@@ -1,4 +1,5 @@
-"""Model files written by earlier cclearn still load, and predict exactly as they did.
+"""Model files written by earlier cclearn still load, and predict as they did: to rounding
+across machines, to the bit when saved again in the same environment.
 
 The files under tests/data/models/ and their expected predictions were written by
 tests/data/make_models.py (its docstring names the commit). A change to the save format
@@ -55,14 +56,14 @@ def test_every_estimator_and_kind_has_a_file():
 
 
 def _assert_same_predictions(predicted, stored, what):
-    """Bit for bit where the stored values were computed (NumPy 2); on other NumPy
-    versions (the minimum-versions run: 1.24) the same model predicts to rounding,
-    measured below 1e-15 absolute, and a loading error would be of the order of the
-    values themselves."""
-    if int(np.__version__.split(".")[0]) >= 2:
-        assert_array_equal(predicted, stored, err_msg=what)
-    else:
-        assert_allclose(predicted, stored, rtol=1e-8, atol=1e-13, err_msg=what)
+    """To rounding, not to the bit: the stored values were computed on another machine, and
+    NumPy's bundled OpenBLAS picks its kernels by CPU, so the same model's predictions differ
+    in the last bits between machines and versions (measured below 1e-15 absolute: NumPy
+    1.24 in the minimum-versions run, NumPy 2.4.6 on an AMD EPYC, whose OpenBLAS uses its
+    Haswell kernels). A loading error would be of the order of the values themselves.
+    Within one environment, saving again is checked to the bit
+    (``test_old_file_saves_again_with_the_same_predictions``)."""
+    assert_allclose(predicted, stored, rtol=1e-8, atol=1e-13, err_msg=what)
 
 
 @pytest.mark.parametrize("name", NAMES)
