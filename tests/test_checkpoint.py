@@ -220,6 +220,26 @@ def test_compare_results_skips_the_run_counts(tmp_path):
     assert differ.returncode == 1, differ.stdout
 
 
+def test_compare_results_lists_the_summary_values_that_differ(tmp_path):
+    tool = Path(__file__).resolve().parents[1] / "tools" / "compare_results.py"
+    if not tool.is_file():
+        pytest.skip("tools/compare_results.py is not in this tree")
+    tables = {"old": (0.5, [1.0, 2.0], 3), "new": (0.6, [1.0, 2.5], 3)}
+    for name, (mean, trials, rank) in tables.items():
+        (tmp_path / name).mkdir()
+        content = {"nppe": {"mean": mean, "trials": trials}, "rank": rank}
+        (tmp_path / name / "x.json").write_text(json.dumps(content), encoding="utf-8")
+    listed = subprocess.run(
+        [sys.executable, tool, tmp_path / "old", tmp_path / "new", "--list"],
+        capture_output=True,
+        text=True,
+    )
+    assert listed.returncode == 1, listed.stdout + listed.stderr
+    lines = [line.split() for line in listed.stdout.splitlines() if line.startswith("  ")]
+    # the mean, with both sides; not the per-trial list, nor the equal rank
+    assert lines == [["/nppe/mean", "0.5", "0.6", f"{0.1 / 0.6:.2g}"]], listed.stdout
+
+
 def test_reproduce_checkpoint_on_a_file_exits_2(tmp_path):
     target = tmp_path / "file"
     target.write_text("x", encoding="utf-8")
