@@ -106,15 +106,17 @@ def test_fit_with_a_task_weight(toy, tmp_path):
     assert model.null_space_.n_basis_ == 8 and model.n_constraints_ == 1
 
 
-def test_fit_in_two_threads_saves_the_same_model(toy, tmp_path):
-    model_path = tmp_path / "threads.npz"
+def test_fit_in_one_thread_saves_the_same_model_as_on_every_cpu(toy, tmp_path):
+    model_path = tmp_path / "one_thread.npz"
     result = run(
         "fit", toy["csv"], "--states", "x0,x1", "--actions", "u0,u1", "--out", model_path,
-        "--n-basis", 8, "--jobs", 2,
+        "--n-basis", 8, "--jobs", 1,
     )  # fmt: skip
     assert result.returncode == 0, result.stderr
-    threaded, single = cclearn.load(model_path), cclearn.load(toy["model"])
-    assert threaded.n_jobs == 2 and threaded.null_space_.n_jobs == 2
+    single, threaded = cclearn.load(model_path), cclearn.load(toy["model"])
+    # the default is every CPU; --jobs 1 the fit without threads
+    assert threaded.n_jobs == -1 and threaded.null_space_.n_jobs == -1
+    assert single.n_jobs == 1 and single.null_space_.n_jobs == 1
     X = toy["data"].X
     assert np.array_equal(threaded.predict_projection(X), single.predict_projection(X))
     assert np.array_equal(threaded.null_space_.weights_, single.null_space_.weights_)

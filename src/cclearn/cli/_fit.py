@@ -195,8 +195,8 @@ def _task_weight(value: str) -> float | str:
 @click.option(
     "--jobs",
     type=click.IntRange(min=1),
-    default=1,
-    show_default=True,
+    default=None,
+    show_default="every CPU",
     metavar="N",
     help="Threads for the independent parts of the fit (step 1's fold paths, the "
     "screening of starts): the model is the same for every N, only the time changes.",
@@ -221,7 +221,7 @@ def fit(
     linear_features: bool,
     refine_basis: int | None,
     refine_removal: float,
-    jobs: int,
+    jobs: int | None,
     quiet: bool,
 ) -> None:
     """Fit a model to states and actions in DATA and save it.
@@ -238,6 +238,7 @@ def fit(
     """
     started = time.perf_counter()
     check_folder(model_path)
+    jobs = -1 if jobs is None else jobs  # every CPU this process may use: the same model
     for given, option in ((refine_basis is not None, "basis"), (refine_removal > 0, "removal")):
         if no_task_part and given:
             raise CliError(
