@@ -7,7 +7,12 @@ the share of seeds with S right and the S found per seed. ``--task-weight`` sets
 ``task_weight`` (a number or "auto"; see :mod:`cclearn._null_space`); ``--refine rank``
 chooses S by the refinement (``ProjectionLearner(refine="rank")``, iterative step 2 only:
 the closed form is then skipped), and ``--refine-removal MU`` gives it
-``refine_removal=MU``.
+``refine_removal=MU``. ``warned`` counts the fits that raised an
+``IdentifiabilityWarning`` (any reason, the refinement's undecided rank rule among them).
+With ``--refine rank``, ``--shares`` also prints per fit how much each row tried lowered
+the refinement's criterion E, as a share of E(0), and the share of the motion it took out
+that was not smooth (what :data:`cclearn._refine.RANK_SHARE` and ``RANK_DOUBT`` are set
+against).
 
     python benchmarks/rank_identification.py [--seeds 5] [--task-weight auto]
         [--refine auto|rank] [--refine-removal 0.01]
@@ -19,7 +24,10 @@ import argparse
 import time
 import warnings
 
-from cclearn import ProjectionLearner
+import numpy as np
+
+from cclearn import IdentifiabilityWarning, ProjectionLearner
+from cclearn._refine import non_smooth_shares
 from cclearn.systems import make_point_on_surface
 
 CASES = [
@@ -43,9 +51,12 @@ def main() -> None:
     parser.add_argument("--cases", type=int, nargs="+", help="indices into CASES (default all)")
     parser.add_argument("--refine", choices=["auto", "rank"], default="auto")
     parser.add_argument("--refine-removal", type=float, default=0.0)
+    parser.add_argument("--shares", action="store_true", help="print each fit's rows tried")
     args = parser.parse_args()
-    warnings.simplefilter("ignore")
-    print(f"{'surface':8s} {'Q':>2s} {'S':>2s}  {'method':11s} {'traj':>4s}  right  S found    s")
+    print(
+        f"{'surface':8s} {'Q':>2s} {'S':>2s}  {'method':11s} {'traj':>4s}  right  warned  "
+        "S found    s"
+    )
     cases = CASES if args.cases is None else [CASES[i] for i in args.cases]
     for surface, n_action, n_constraints in cases:
         kind = "state_dependent" if surface == "sphere" else "state_independent"
@@ -53,7 +64,7 @@ def main() -> None:
         for method in methods:
             for n_trajectories in args.trajectories:
                 started = time.perf_counter()
-                found = []
+                found, warned = [], 0
                 for seed in range(args.seeds):
                     data = make_point_on_surface(
                         n_trajectories,
@@ -70,12 +81,26 @@ def main() -> None:
                         refine=args.refine,
                         refine_removal=args.refine_removal,
                         random_state=seed,
-                    ).fit(data.X, data.U)
+                    )
+                    with warnings.catch_warnings(record=True) as caught:
+                        warnings.simplefilter("always")
+                        model.fit(data.X, data.U)
+                    warned += any(issubclass(w.category, IdentifiabilityWarning) for w in caught)
                     found.append(int(model.n_constraints_))
+                    refinement = model.refinement_ or {}
+                    if args.shares and "rank_costs" in refinement:
+                        costs = np.asarray(refinement["rank_costs"])
+                        shares = non_smooth_shares(costs, refinement["rank_energies"])
+                        print(
+                            f"  seed {seed}: S = {found[-1]}; rows tried: fall of E / E(0) "
+                            f"{np.round(-np.diff(costs) / costs[0], 4)}, not smooth "
+                            f"{np.round(shares, 4)}",
+                            flush=True,
+                        )
                 right = sum(s == n_constraints for s in found)
                 print(
                     f"{surface:8s} {n_action:2d} {n_constraints:2d}  {method:11s} "
-                    f"{n_trajectories:4d}  {right}/{len(found)}    {found}  "
+                    f"{n_trajectories:4d}  {right}/{len(found)}  {warned:6d}  {found}  "
                     f"{time.perf_counter() - started:4.0f}",
                     flush=True,
                 )

@@ -24,8 +24,14 @@ only) in five ways (``--cases`` picks some):
   (``benchmarks/sphere_refine_basis.py``); ``--refine-removal`` sets its
   ``refine_removal``.
 
-Prints, per case, the share of fits with S = 1 and the median and largest NPPE on test
-data from another seed (the same sphere; NPPE judges Ñ only, so another policy is fine).
+Prints, per case, the share of fits with S = 1, the median and largest NPPE on test
+data from another seed (the same sphere; NPPE judges Ñ only, so another policy is fine)
+and how many fits warned that the refinement's rank rule was undecided (an
+``IdentifiabilityWarning``: the row it rejected, on its share of motion that was not
+smooth, lowered the criterion E by at least ``RANK_DOUBT`` × E(0) all the same).
+``--shares`` also prints, per fit with ``refine="rank"``, S, E(0) and, for each row tried,
+its fall of E as a share of E(0) and the share of the motion it took out that was not
+smooth (``cclearn._refine.non_smooth_shares``).
 """
 
 from __future__ import annotations
@@ -36,7 +42,8 @@ import warnings
 
 import numpy as np
 
-from cclearn import ConstraintModel, ProjectionLearner, metrics
+from cclearn import ConstraintModel, IdentifiabilityWarning, ProjectionLearner, metrics
+from cclearn._refine import non_smooth_shares
 from cclearn.systems import make_point_on_surface
 
 KINDS = ("state_dependent", "vector_field")
@@ -101,18 +108,24 @@ def main() -> None:
     parser.add_argument(
         "--refine-removal", type=float, default=0.0, help="refine_removal of the last case"
     )
+    parser.add_argument(
+        "--shares", action="store_true", help="print each fit's non-smooth shares of rows tried"
+    )
     args = parser.parse_args()
     cases = CASES if args.cases is None else [CASES[i] for i in args.cases]
-    warnings.simplefilter("ignore")
-    print("| case | kind | trajectories | S = 1 | NPPE median | NPPE max | s per fit |")
-    print("|---|---|---|---|---|---|---|")
+    print(
+        "| case | kind | trajectories | S = 1 | NPPE median | NPPE max | undecided warnings "
+        "| s per fit |"
+    )
+    print("|---|---|---|---|---|---|---|---|")
     for case in cases:
         case_name = case.replace("=M", f"={args.refine_basis}")
         if case.endswith("=M") and args.refine_removal > 0:
             case_name += f", refine_removal={args.refine_removal:g}"
         for kind in args.kinds:
             for n_trajectories in args.trajectories:
-                found, errors, started = [], [], time.perf_counter()
+                found, errors, undecided = [], [], 0
+                started = time.perf_counter()
                 for seed in range(args.seeds):
                     data = make_point_on_surface(
                         n_trajectories, args.n_action, "sphere", random_state=seed
@@ -120,23 +133,42 @@ def main() -> None:
                     test = make_point_on_surface(
                         n_trajectories, args.n_action, "sphere", random_state=seed + 1000
                     )
-                    model = _fit(
-                        case,
-                        kind,
-                        data,
-                        seed,
-                        args.n_basis,
-                        args.refine_basis,
-                        args.refine_removal,
+                    with warnings.catch_warnings(record=True) as caught:
+                        warnings.simplefilter("always")
+                        model = _fit(
+                            case,
+                            kind,
+                            data,
+                            seed,
+                            args.n_basis,
+                            args.refine_basis,
+                            args.refine_removal,
+                        )
+                    undecided += any(
+                        issubclass(w.category, IdentifiabilityWarning)
+                        and "rank rule undecided" in str(w.message)
+                        for w in caught
                     )
                     found.append(int(model.n_constraints_))
                     N = model.predict_projection(test.X)
                     errors.append(metrics.nppe(test.N, N, test.Pi, test.U))
+                    refinement = getattr(model, "refinement_", None) or {}
+                    if args.shares and "rank_costs" in refinement:
+                        costs = np.asarray(refinement["rank_costs"])
+                        shares = non_smooth_shares(costs, refinement["rank_energies"])
+                        print(
+                            f"  seed {seed}: S = {found[-1]}, NPPE {errors[-1]:.2g}, E(0) "
+                            f"{costs[0]:.2g}; rows tried: fall of E / E(0) "
+                            f"{np.round(-np.diff(costs) / costs[0], 4)}, not smooth "
+                            f"{np.round(shares, 4)}",
+                            flush=True,
+                        )
                 seconds = (time.perf_counter() - started) / args.seeds
                 right = sum(s == 1 for s in found)
                 print(
                     f"| {case_name} | {kind} | {n_trajectories} | {right}/{len(found)} | "
-                    f"{np.median(errors):.2g} | {np.max(errors):.2g} | {seconds:.1f} |",
+                    f"{np.median(errors):.2g} | {np.max(errors):.2g} | {undecided} | "
+                    f"{seconds:.1f} |",
                     flush=True,
                 )
 

@@ -8,8 +8,22 @@ import pytest
 from conftest import outputs_by_thread_count
 from numpy.testing import assert_allclose
 
-from cclearn import ConstraintModel, NullSpaceComponent, ProjectionLearner, metrics
-from cclearn._refine import first_rows, non_smooth_shares, refine_rank
+from cclearn import (
+    ConstraintModel,
+    IdentifiabilityWarning,
+    NullSpaceComponent,
+    ProjectionLearner,
+    metrics,
+)
+from cclearn._refine import (
+    RANK_DOUBT,
+    RANK_SHARE,
+    RANK_TOL,
+    doubtful_rejection,
+    first_rows,
+    non_smooth_shares,
+    refine_rank,
+)
 from cclearn.kinematics import iiwa14
 from cclearn.systems import make_point_on_surface, make_seven_dof
 
@@ -101,6 +115,61 @@ def test_refine_rank_is_checked():
         refine_rank(full, step1, data2.X, data2.U, tol=-1.0)
     with pytest.raises(ValueError, match="share must be"):
         refine_rank(full, step1, data2.X, data2.U, share="high")
+
+
+def test_doubtful_rejection_is_a_rejected_row_that_took_out_non_smooth_motion():
+    # E with 0, 1 and 2 rows; P falls by 0.05 per row: the second row is rejected on its
+    # share (fall of E / 0.05 < RANK_SHARE) unless its fall is at least 0.0025
+    def doubt(fall, n_kept=1):
+        return doubtful_rejection([0.01, 0.005, 0.005 - fall], [1.0, 0.95, 0.9], n_kept)
+
+    # it lowered E by 20 % of E(0), as constraint rows do, with 4 % of its motion not smooth
+    assert doubt(0.002) == pytest.approx((0.04, 0.2))
+    assert doubt(1.01 * RANK_DOUBT * 0.01) is not None
+    assert doubt(0.99 * RANK_DOUBT * 0.01) is None  # as little as a row too many
+    assert doubt(0.5 * RANK_TOL * 0.01) is None  # rejected for taking out almost nothing
+    assert doubt(1.01 * RANK_SHARE * 0.05) is None  # not rejected on its share
+    assert doubt(0.002, n_kept=2) is None  # no row was rejected
+
+
+def _sphere_recipe(seed):
+    data = make_point_on_surface(30, 5, "sphere", random_state=seed)
+    model = ProjectionLearner(
+        n_basis=16,
+        linear_features=True,
+        refine="rank",
+        refine_basis=200,
+        refine_removal=0.01,
+        task_weight="auto",
+        constraint=ConstraintModel("vector_field", 1, linear_features=True),
+        random_state=seed,
+    )
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        model.fit(data.X, data.U)
+    undecided = [
+        w for w in caught
+        if issubclass(w.category, IdentifiabilityWarning) and "undecided" in str(w.message)
+    ]  # fmt: skip
+    return model, undecided
+
+
+def test_an_undecided_rank_rule_warns_and_says_why():
+    """A sphere in R⁵ from 30 trajectories (``benchmarks/sphere_kinds.py --n-action 5
+    --trajectories 30 --shares``): the 200 smooth functions absorb most of the task motion,
+    and for seed 2 the rule rejects the true row at 3.7 % not smooth (S = 0); for seed 0 it
+    keeps it at 14 % and rejects the next at −0.2 %, without a warning."""
+    missed, warned = _sphere_recipe(2)
+    assert missed.n_constraints_ == 0
+    assert len(warned) == 1, [str(w.message) for w in warned]
+    message = str(warned[0].message)
+    assert "S = 0 may be too low" in message and "refine_basis" in message
+    assert missed.constraint_.identifiability_ == "rank rule undecided"
+    trace = missed.refinement_["rank_costs"], missed.refinement_["rank_energies"]
+    assert doubtful_rejection(*trace, 0) is not None
+    found, quiet = _sphere_recipe(0)
+    assert found.n_constraints_ == 1 and not quiet
+    assert found.constraint_.identifiability_ is None
 
 
 _THREAD_SCRIPT = """

@@ -307,7 +307,9 @@ default="state_dependent"
         The rule that chose S, in words.
     identifiability_ : str or None
         The reason of an :class:`~cclearn.IdentifiabilityWarning` raised by the fit
-        (``"no task part"`` or ``"task part fixed by the state"``), else None.
+        (``"no task part"`` or ``"task part fixed by the state"``; on a constraint that
+        ``ProjectionLearner(refine="rank")`` chose S for, also ``"rank rule
+        undecided"``), else None.
     n_iter_ : int
         Levenberg–Marquardt iterations run in the whole fit (every start and vector).
     stop_reason_ : str

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import inspect
 import logging
+import warnings
 from collections.abc import Callable
 
 import numpy as np
@@ -27,7 +28,14 @@ from ._closed_form import ClosedFormConstraint
 from ._constraints import ConstraintModel
 from ._null_space import NullSpaceComponent, _candidates
 from ._persistence import persist_state, restore_state
-from ._refine import REFINABLE_KINDS, refine_rank, refine_with_null_space
+from ._refine import (
+    RANK_SHARE,
+    REFINABLE_KINDS,
+    doubtful_rejection,
+    refine_rank,
+    refine_with_null_space,
+)
+from ._step2 import IdentifiabilityWarning
 from ._validation import (
     check_actions,
     check_choice,
@@ -122,7 +130,10 @@ default="state_dependent"
         form, ``True`` raises for it. ``"rank"`` refines as ``True`` and also chooses S
         by the refinement (:func:`cclearn._refine.refine_rank`): step 2 is fitted again
         with every vector, and its first 1, 2, … are refined while each further one
-        takes out of Ñ u motion that is not a smooth function of x (``RANK_SHARE``). It
+        takes out of Ñ u motion that is not a smooth function of x (``RANK_SHARE``); an
+        :class:`~cclearn.IdentifiabilityWarning` says when the row it rejected took out
+        at least ``RANK_DOUBT`` of the non-smooth motion of u all the same, as only
+        constraint rows were measured to (S may be too low). It
         does not rest on step 1's ũ_ns, which shrinks where two or more directions are
         free (on the 7-joint arm it gets S right where eq. (9) does not, see
         ``docs/guides/arms.md``); with ``n_constraints`` given it is ``True``. Not the
@@ -519,8 +530,26 @@ default="state_dependent"
             removal=float(self.refine_removal),
         )
         constraint.identifiability_ = step2.identifiability_
+        kept = int(constraint.n_constraints_)
+        doubt = doubtful_rejection(result.rank_costs, result.rank_energies, kept)
+        if doubt is not None:
+            warnings.warn(
+                f"S = {kept} may be too low (rank rule undecided): the refinement rejected "
+                f"row {kept + 1} because only {doubt[0]:.1%} of the motion it took out of u "
+                f"was not a smooth function of x (a row must show {RANK_SHARE:.0%}), yet it "
+                f"took out {doubt[1]:.0%} of the motion of u that is not smooth, as "
+                "constraint rows do and rows too many do not. The refinement's smooth "
+                "functions may be absorbing the task motion (they leave only "
+                f"{result.rank_costs[0]:.2g} of the action energy unexplained), as with few "
+                "demonstrations for the state's dimension. Record more demonstrations, try "
+                "fewer functions (refine_basis), or give n_constraints.",
+                IdentifiabilityWarning,
+                stacklevel=4,
+            )
+            if constraint.identifiability_ is None:
+                constraint.identifiability_ = "rank rule undecided"
         self.constraint_ = constraint
-        self.n_constraints_ = int(constraint.n_constraints_)
+        self.n_constraints_ = kept
         return result
 
     def _refines(self, constraint: ActionEstimator) -> bool:

@@ -66,6 +66,7 @@ from ._threads import single_threaded_blas
 from ._validation import make_rng
 
 __all__ = [
+    "RANK_DOUBT",
     "RANK_SHARE",
     "RANK_TOL",
     "REFINABLE_KINDS",
@@ -73,6 +74,7 @@ __all__ = [
     "SMOOTH_WIDTHS",
     "Refinement",
     "first_rows",
+    "doubtful_rejection",
     "non_smooth_shares",
     "rank_by_refinement",
     "rbf_smooth_functions",
@@ -99,6 +101,16 @@ RANK_SHARE = 0.05
 #: ... and only if it lowers E by more than this share of E(0), the part of u itself that
 #: is not a smooth function of x (rows that take out almost nothing are not weighed).
 RANK_TOL = 1e-3
+#: A row :func:`refine_rank` rejects on its share although it lowered E by at least this
+#: share of E(0) (the non-smooth motion of u itself) is not clearly a row too many:
+#: :func:`doubtful_rejection` reports it, and ``ProjectionLearner`` warns. On points on
+#: planes (Q = 3 to 7, 30 and 150 trajectories, 5 seeds) a row too many lowered E by at
+#: most 0.02 E(0) and a true row by at least 0.11 E(0); on a sphere in R⁵ from 30
+#: trajectories, where the refinement's 200 functions absorb most of the task motion, the
+#: true rows rejected lowered it by 0.90–0.94 E(0) at 3.3–3.7 % not smooth
+#: (``benchmarks/rank_identification.py --refine rank --task-weight auto --shares``,
+#: ``benchmarks/sphere_kinds.py --n-action 5 --trajectories 30 --shares``).
+RANK_DOUBT = 0.05
 #: The refinement uses at most this many (randomly chosen) training rows: its Jacobian is
 #: held whole, (rows × n_action) × (parameters).
 REFINE_SAMPLES = 20_000
@@ -679,6 +691,30 @@ def rank_by_refinement(
         result = refine_constraint(kept, X, U, smooth)
     result.rank_costs, result.rank_energies = np.array(rank_costs), np.array(rank_energies)
     return kept, result
+
+
+def doubtful_rejection(
+    rank_costs, rank_energies, n_kept: int, share: float = RANK_SHARE, tol: float = RANK_TOL
+) -> tuple[float, float] | None:
+    """Whether the row :func:`rank_by_refinement` rejected after keeping ``n_kept`` looks
+    like a constraint row all the same.
+
+    Returns
+    -------
+    (share_not_smooth, fall) or None
+        For a row rejected on its share (its fall of E passed ``tol``) that lowered E by
+        at least :data:`RANK_DOUBT` × E(0): the share of the motion it took out that was
+        not smooth, and its fall of E as a share of E(0). None if every row was kept, the
+        row was rejected for lowering E by almost nothing, or it lowered E as little as a
+        row too many does.
+    """
+    if len(rank_costs) <= n_kept + 1:  # every row was kept
+        return None
+    fall = rank_costs[n_kept] - rank_costs[n_kept + 1]
+    if fall <= tol * rank_costs[0] or fall < RANK_DOUBT * rank_costs[0]:
+        return None
+    rejected = float(non_smooth_shares(rank_costs, rank_energies)[n_kept])
+    return (rejected, fall / rank_costs[0]) if rejected < share else None
 
 
 def non_smooth_shares(rank_costs, rank_energies) -> NDArray[np.float64]:
