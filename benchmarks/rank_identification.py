@@ -24,10 +24,8 @@ import argparse
 import time
 import warnings
 
-import numpy as np
-
 from cclearn import IdentifiabilityWarning, ProjectionLearner
-from cclearn._refine import non_smooth_shares
+from cclearn._refine import rank_trace_text
 from cclearn.systems import make_point_on_surface
 
 CASES = [
@@ -89,14 +87,10 @@ def main() -> None:
                     found.append(int(model.n_constraints_))
                     refinement = model.refinement_ or {}
                     if args.shares and "rank_costs" in refinement:
-                        costs = np.asarray(refinement["rank_costs"])
-                        shares = non_smooth_shares(costs, refinement["rank_energies"])
-                        print(
-                            f"  seed {seed}: S = {found[-1]}; rows tried: fall of E / E(0) "
-                            f"{np.round(-np.diff(costs) / costs[0], 4)}, not smooth "
-                            f"{np.round(shares, 4)}",
-                            flush=True,
+                        trace = rank_trace_text(
+                            refinement["rank_costs"], refinement["rank_energies"]
                         )
+                        print(f"  seed {seed}: S = {found[-1]}; {trace}", flush=True)
                 right = sum(s == n_constraints for s in found)
                 print(
                     f"{surface:8s} {n_action:2d} {n_constraints:2d}  {method:11s} "

@@ -43,7 +43,7 @@ import warnings
 import numpy as np
 
 from cclearn import ConstraintModel, IdentifiabilityWarning, ProjectionLearner, metrics
-from cclearn._refine import non_smooth_shares
+from cclearn._refine import rank_trace_text
 from cclearn.systems import make_point_on_surface
 
 KINDS = ("state_dependent", "vector_field")
@@ -154,13 +154,11 @@ def main() -> None:
                     errors.append(metrics.nppe(test.N, N, test.Pi, test.U))
                     refinement = getattr(model, "refinement_", None) or {}
                     if args.shares and "rank_costs" in refinement:
-                        costs = np.asarray(refinement["rank_costs"])
-                        shares = non_smooth_shares(costs, refinement["rank_energies"])
+                        costs = refinement["rank_costs"]
+                        trace = rank_trace_text(costs, refinement["rank_energies"])
                         print(
                             f"  seed {seed}: S = {found[-1]}, NPPE {errors[-1]:.2g}, E(0) "
-                            f"{costs[0]:.2g}; rows tried: fall of E / E(0) "
-                            f"{np.round(-np.diff(costs) / costs[0], 4)}, not smooth "
-                            f"{np.round(shares, 4)}",
+                            f"{costs[0]:.2g}; {trace}",
                             flush=True,
                         )
                 seconds = (time.perf_counter() - started) / args.seeds

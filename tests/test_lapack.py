@@ -69,6 +69,22 @@ def test_triangular_solve_leaves_the_vector_where_the_diagonal_has_a_zero():
     assert np.array_equal(triangular_solve_transposed(upper, vector), expected)
 
 
+def test_read_only_inputs_are_read_as_writeable_ones_are():
+    # read-only arrays reach the routines by another route (the buffer protocol lends
+    # only writeable ones): the same bits
+    rows = np.random.default_rng(4).normal(size=(60, 9))
+    factor = _spd(9, 4)
+    cholesky_lower(factor)
+    vector = np.random.default_rng(5).normal(size=9)
+    expected = (syrk_upper(rows), cholesky_solve_lower(factor, vector))
+    for array in (rows, factor, vector):
+        array.flags.writeable = False
+    assert np.array_equal(syrk_upper(rows), expected[0])
+    assert np.array_equal(cholesky_solve_lower(factor, vector), expected[1])
+    with pytest.raises(ValueError, match="writeable"):
+        cholesky_lower(factor)
+
+
 @pytest.mark.parametrize(
     ("call", "message"),
     [

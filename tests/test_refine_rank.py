@@ -22,6 +22,7 @@ from cclearn._refine import (
     doubtful_rejection,
     first_rows,
     non_smooth_shares,
+    rank_trace_text,
     refine_rank,
 )
 from cclearn.kinematics import iiwa14
@@ -130,6 +131,14 @@ def test_doubtful_rejection_is_a_rejected_row_that_took_out_non_smooth_motion():
     assert doubt(0.5 * RANK_TOL * 0.01) is None  # rejected for taking out almost nothing
     assert doubt(1.01 * RANK_SHARE * 0.05) is None  # not rejected on its share
     assert doubt(0.002, n_kept=2) is None  # no row was rejected
+
+
+def test_rank_trace_text_gives_each_rows_fall_and_share():
+    text = rank_trace_text([0.01, 0.005, 0.003], [1.0, 0.95, 0.9])
+    falls, shares = text.split("not smooth")
+    assert falls.startswith("rows tried: fall of E / E(0)")
+    assert [float(v) for v in falls.split("[")[1].split("]")[0].split()] == [0.5, 0.2]
+    assert [float(v) for v in shares.strip(" []").split()] == [0.1, 0.04]
 
 
 def _sphere_recipe(seed):

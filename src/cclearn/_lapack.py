@@ -33,10 +33,11 @@ _capsule_pointer = ctypes.pythonapi.PyCapsule_GetPointer
 _capsule_pointer.restype = ctypes.c_void_p
 _capsule_pointer.argtypes = [ctypes.py_object, ctypes.c_char_p]
 
-_INT = ctypes.POINTER(ctypes.c_int)
-_DOUBLE = ctypes.POINTER(ctypes.c_double)
-_ARRAY = ctypes.c_void_p  # the address of an array's first element
-_FLAG = ctypes.c_char_p  # a one-letter Fortran CHARACTER argument
+# Every argument is passed by reference: as an address (an int), which ctypes passes on
+# with the least work, or as a one-letter Fortran CHARACTER
+_ADDRESS = ctypes.c_void_p
+_FLAG = ctypes.c_char_p
+_INT = _ARRAY = _DOUBLE = _ADDRESS
 
 
 def _routine(module, name: str, *argtypes):
@@ -57,8 +58,32 @@ _dtrtrs = _routine(
 )
 
 
-def _int(value: int) -> ctypes.c_int:
-    return ctypes.c_int(int(value))
+# Integers and doubles that the routines only read, one object per value, shared by every
+# call (and thread); a caller keeps the object it got until its call returns
+_CONSTANTS: dict[tuple[type, float], ctypes._SimpleCData] = {}
+_BYTE = ctypes.c_char
+
+
+def _constant(kind: type, value) -> ctypes._SimpleCData:
+    """A C ``int`` or ``double`` holding ``value`` that no routine writes to."""
+    key = (kind, value)
+    found = _CONSTANTS.get(key)
+    if found is None:
+        found = _CONSTANTS.setdefault(key, kind(value))
+    return found
+
+
+def _address(array: NDArray[np.float64]) -> int:
+    """The address of a contiguous array's first element.
+
+    Through the buffer protocol, a few times cheaper than ``array.ctypes.data`` (which
+    builds an object per call; these routines are called thousands of times a fit); a
+    read-only array, which the protocol will not lend as writable, takes that route.
+    """
+    try:
+        return ctypes.addressof(_BYTE.from_buffer(array if array.flags.c_contiguous else array.T))
+    except (TypeError, ValueError):
+        return array.ctypes.data
 
 
 def _square(matrix: NDArray[np.float64], name: str) -> int:
@@ -104,20 +129,20 @@ def syrk_upper(rows: NDArray[np.float64]) -> NDArray[np.float64]:
     if n == 0 or p == 0:
         return out
     # rows.T (p × n) is Fortran-ordered with leading dimension p: C = 1·AAᵀ + 0·C, A = rowsᵀ
-    size, depth = _int(p), _int(n)
-    one, zero = ctypes.c_double(1.0), ctypes.c_double(0.0)
-    by = ctypes.byref
+    size, depth = _constant(ctypes.c_int, p), _constant(ctypes.c_int, n)
+    one, zero = _constant(ctypes.c_double, 1.0), _constant(ctypes.c_double, 0.0)
+    at = ctypes.addressof
     _dsyrk(
         b"U",
         b"N",
-        by(size),
-        by(depth),
-        by(one),
-        rows.ctypes.data,
-        by(size),
-        by(zero),
-        out.ctypes.data,
-        by(size),
+        at(size),
+        at(depth),
+        at(one),
+        _address(rows),
+        at(size),
+        at(zero),
+        _address(out),
+        at(size),
     )
     return out
 
@@ -138,9 +163,13 @@ def cholesky_lower(matrix: NDArray[np.float64]) -> int:
         positive definite.
     """
     n = _square(matrix, "matrix")
-    size, info = _int(n), _int(0)
-    by = ctypes.byref
-    _dpotrf(b"L", by(size), matrix.ctypes.data, by(size), by(info))
+    if not matrix.flags.writeable:
+        raise ValueError(
+            "matrix is factorised in place and must be writeable; got a read-only one."
+        )
+    size, info = _constant(ctypes.c_int, n), ctypes.c_int(0)
+    at = ctypes.addressof
+    _dpotrf(b"L", at(size), _address(matrix), at(size), at(info))
     return info.value
 
 
@@ -149,17 +178,17 @@ def _solve(routine, flags: tuple[bytes, ...], matrix, vector, name: str):
     after the flags are n, nrhs, A, lda, B, ldb, info)."""
     n = _square(matrix, name)
     solution = _right_hand_side(vector, n)
-    size, columns, info = _int(n), _int(1), _int(0)
-    by = ctypes.byref
+    size, columns, info = _constant(ctypes.c_int, n), _constant(ctypes.c_int, 1), ctypes.c_int(0)
+    at = ctypes.addressof
     routine(
         *flags,
-        by(size),
-        by(columns),
-        matrix.ctypes.data,
-        by(size),
-        solution.ctypes.data,
-        by(size),
-        by(info),
+        at(size),
+        at(columns),
+        _address(matrix),
+        at(size),
+        _address(solution),
+        at(size),
+        at(info),
     )
     return solution
 

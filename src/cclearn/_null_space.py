@@ -167,7 +167,8 @@ def null_space_residuals(
         ``residuals`` of shape (n_samples, 1) and ``g`` of shape (n_samples, 1, n_action).
     """
     estimate = features @ weights.T
-    norm = np.linalg.norm(estimate, axis=1)
+    # √(Σ ũ²) per row, the operations of np.linalg.norm(axis=1) without its dispatch
+    norm = np.sqrt(np.add.reduce(estimate * estimate, axis=1))
     # guards only the division; at ũ = 0 exactly the residual is 0 but the point is a
     # kink, never a minimiser that the optimiser can settle in
     safe = np.maximum(norm, 1e-300)

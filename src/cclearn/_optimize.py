@@ -180,7 +180,7 @@ def mirror_upper(upper: NDArray[np.float64]) -> NDArray[np.float64]:
     -------
     ndarray of shape (P, P)
     """
-    diagonal = np.diag(upper).copy()
+    diagonal = upper.diagonal().copy()
     symmetric = upper + upper.T
     np.fill_diagonal(symmetric, diagonal)
     return symmetric
@@ -242,7 +242,7 @@ class _DampedSystem:
 
     def __init__(self, scaled_hessian: NDArray[np.float64], scaled_gradient: NDArray[np.float64]):
         self.hessian, self.gradient = scaled_hessian, scaled_gradient
-        self.diagonal = np.diag(scaled_hessian)
+        self.diagonal = scaled_hessian.diagonal()  # a read-only view
         self._shifted = np.empty_like(scaled_hessian, order="F")
         self._trials: dict[float, tuple[NDArray[np.float64], float] | None] = {}
 
@@ -294,7 +294,7 @@ class _DampedSystem:
         trial = self._solve(0.0)
         if trial is not None:
             step = trial[0]
-            if np.all(np.isfinite(step)) and _norm(step) <= 1.1 * radius:
+            if np.isfinite(step).all() and _norm(step) <= 1.1 * radius:
                 return step, 0.0
         gradient_norm = _norm(self.gradient)
         lower, upper = 0.0, gradient_norm / radius
@@ -387,7 +387,7 @@ def minimise(
             hessian, gradient = gauss_newton_system(current, features)
         else:
             hessian, gradient = system(current)
-        diagonal = np.diag(hessian)
+        diagonal = hessian.diagonal()
         running_diagonal = (
             diagonal.copy() if running_diagonal is None else np.maximum(running_diagonal, diagonal)
         )
@@ -399,7 +399,7 @@ def minimise(
         damped = _DampedSystem(hessian / np.outer(scale, scale), gradient / scale)
         while True:
             step, damping = damped.step(radius, damping)
-            if step is None or not np.all(np.isfinite(step)):
+            if step is None or not np.isfinite(step).all():
                 return LMResult(weights, cost, iteration + 1, "no_descent")
             change = step / scale
             trial_weights = weights + change.reshape(shape)

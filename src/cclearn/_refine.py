@@ -77,6 +77,7 @@ __all__ = [
     "doubtful_rejection",
     "non_smooth_shares",
     "rank_by_refinement",
+    "rank_trace_text",
     "rbf_smooth_functions",
     "refine_constraint",
     "refine_rank",
@@ -715,6 +716,16 @@ def doubtful_rejection(
         return None
     rejected = float(non_smooth_shares(rank_costs, rank_energies)[n_kept])
     return (rejected, fall / rank_costs[0]) if rejected < share else None
+
+
+def rank_trace_text(rank_costs, rank_energies) -> str:
+    """The rows :func:`rank_by_refinement` tried, in words: each one's fall of E as a share
+    of E(0) and the share of the motion it took out that was not smooth (what
+    :data:`RANK_DOUBT` and :data:`RANK_SHARE` are held against; ``benchmarks/``)."""
+    costs = np.asarray(rank_costs, dtype=float)
+    falls = np.round(-np.diff(costs) / max(costs[0], 1e-300), 4)
+    shares = np.round(non_smooth_shares(costs, rank_energies), 4)
+    return f"rows tried: fall of E / E(0) {falls}, not smooth {shares}"
 
 
 def non_smooth_shares(rank_costs, rank_energies) -> NDArray[np.float64]:
