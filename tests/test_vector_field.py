@@ -15,7 +15,13 @@ from conftest import outputs_by_thread_count
 from numpy.testing import assert_array_equal
 
 import cclearn
-from cclearn import ClosedFormConstraint, ConstraintModel, ProjectionLearner, metrics
+from cclearn import (
+    ClosedFormConstraint,
+    ConstraintModel,
+    IdentifiabilityWarning,
+    ProjectionLearner,
+    metrics,
+)
 from cclearn._basis import RadialBasis
 from cclearn._refine import rbf_smooth_functions
 from cclearn._tabular import write_columns
@@ -213,7 +219,12 @@ def test_refine_removal_is_recorded_saved_and_validated(tmp_path):
     )
     model = ProjectionLearner(refine_removal=0.01, **options).fit(train.X, train.U)
     assert model.refinement_["removal"] == 0.01
-    assert "removal" not in ProjectionLearner(**options).fit(train.X, train.U).refinement_
+    # the plain rule drops the row here (a row tilted into null-space motion, which μ
+    # mends), and says that its rule was undecided
+    with pytest.warns(IdentifiabilityWarning, match="rank rule undecided"):
+        plain = ProjectionLearner(**options).fit(train.X, train.U)
+    assert "removal" not in plain.refinement_ and plain.n_constraints_ == 0
+    assert model.n_constraints_ == 1
     model.save(tmp_path / "m.npz")
     again = cclearn.load(tmp_path / "m.npz")
     assert again.refine_removal == 0.01
