@@ -106,11 +106,16 @@ def test_selection_refinement_with_removal_lowers_its_objective():
 
 
 def test_the_removal_term_keeps_the_true_row_of_the_sphere():
-    """On a sphere in R⁴ from 30 trajectories the plain rule drops the one row: E cannot
-    see the refined row take out null-space motion too, so the share of what it takes
-    out that is not smooth falls far below RANK_SHARE (0.2–1.1 % on seeds 0–2,
-    ``benchmarks/sphere_tilted_row.py``). Weighing the motion taken out keeps the row
-    that takes out the least, and the row kept is then refined on E alone."""
+    """On a sphere in R⁴ from 30 trajectories E cannot see the refined row take out
+    null-space motion too, so the plain rule's row takes out more than it must, and the
+    share of that which is not smooth falls towards or below RANK_SHARE (0.2–1.1 % on seeds
+    0–2, ``benchmarks/sphere_tilted_row.py``). Weighing the motion taken out keeps the row
+    that takes out the least, and the row kept is then refined on E alone.
+
+    Whether the plain rule then drops the row depends on the machine's last bits: here
+    its row took out 28 % of Σ‖u‖² at 0.8 % not smooth (S = 0) with NumPy 2, but 4.2 % at
+    5.3 % (S = 1) with the minimum versions on an AMD EPYC. The test checks what holds on
+    both: the weighed row takes out less, and more of it is not smooth."""
     data = make_point_on_surface(30, 4, "sphere", random_state=0)
     test = make_point_on_surface(30, 4, "sphere", random_state=1000)
     step1 = NullSpaceComponent(16, linear_features=True, task_weight="auto", random_state=0)
@@ -120,12 +125,12 @@ def test_the_removal_term_keeps_the_true_row_of_the_sphere():
     smooth = rbf_smooth_functions(data.X, 200, True, 0)
     plain, plain_result = rank_by_refinement(copy.deepcopy(full), data.X, data.U, smooth)
     kept, result = rank_by_refinement(full, data.X, data.U, smooth, removal=0.01)
-    assert plain.n_constraints_ == 0
-    assert non_smooth_shares(plain_result.rank_costs, plain_result.rank_energies)[0] < 0.5 * (
-        RANK_SHARE
-    )
-    assert kept.n_constraints_ == 1
+    plain_shares = non_smooth_shares(plain_result.rank_costs, plain_result.rank_energies)
     shares = non_smooth_shares(result.rank_costs, result.rank_energies)
+    # the plain row takes out more motion (P(1) lower), less of it not smooth
+    assert plain_result.rank_energies[1] < result.rank_energies[1]
+    assert plain_shares[0] < 0.5 * shares[0]
+    assert kept.n_constraints_ == 1
     assert shares[0] > 2 * RANK_SHARE and shares[1] < RANK_SHARE
     assert projection_errors(kept.predict_projection(test.X), test)["nppe"] < 0.1
 
