@@ -58,9 +58,10 @@ _dtrtrs = _routine(
 )
 
 
-# Integers and doubles that the routines only read, one object per value, shared by every
-# call (and thread); a caller keeps the object it got until its call returns
-_CONSTANTS: dict[tuple[type, float], ctypes._SimpleCData] = {}
+# Integers and doubles that the routines only read: one object per value, made on first
+# use, kept for the life of the process and shared by every call and thread
+_CONSTANTS: dict[tuple[type, int | float], ctypes._SimpleCData] = {}
+# the element type through which an array's buffer is lent to ctypes for its address
 _BYTE = ctypes.c_char
 
 
