@@ -24,7 +24,7 @@ import argparse
 import time
 import warnings
 
-from cclearn import IdentifiabilityWarning, ProjectionLearner
+from cclearn import ProjectionLearner
 from cclearn._refine import rank_trace_text
 from cclearn.systems import make_point_on_surface
 
@@ -51,6 +51,7 @@ def main() -> None:
     parser.add_argument("--refine-removal", type=float, default=0.0)
     parser.add_argument("--shares", action="store_true", help="print each fit's rows tried")
     args = parser.parse_args()
+    warnings.simplefilter("ignore")  # counted from each fit's identifiability_ instead
     print(
         f"{'surface':8s} {'Q':>2s} {'S':>2s}  {'method':11s} {'traj':>4s}  right  warned  "
         "S found    s"
@@ -80,10 +81,9 @@ def main() -> None:
                         refine_removal=args.refine_removal,
                         random_state=seed,
                     )
-                    with warnings.catch_warnings(record=True) as caught:
-                        warnings.simplefilter("always")
-                        model.fit(data.X, data.U)
-                    warned += any(issubclass(w.category, IdentifiabilityWarning) for w in caught)
+                    model.fit(data.X, data.U)
+                    # the reason of the fit's IdentifiabilityWarning, if it raised one
+                    warned += model.constraint_.identifiability_ is not None
                     found.append(int(model.n_constraints_))
                     refinement = model.refinement_ or {}
                     if args.shares and "rank_costs" in refinement:

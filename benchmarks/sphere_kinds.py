@@ -42,7 +42,7 @@ import warnings
 
 import numpy as np
 
-from cclearn import ConstraintModel, IdentifiabilityWarning, ProjectionLearner, metrics
+from cclearn import ConstraintModel, ProjectionLearner, metrics
 from cclearn._refine import rank_trace_text
 from cclearn.systems import make_point_on_surface
 
@@ -113,6 +113,7 @@ def main() -> None:
     )
     args = parser.parse_args()
     cases = CASES if args.cases is None else [CASES[i] for i in args.cases]
+    warnings.simplefilter("ignore")  # the rank rule's doubt is read from identifiability_
     print(
         "| case | kind | trajectories | S = 1 | NPPE median | NPPE max | undecided warnings "
         "| s per fit |"
@@ -133,22 +134,17 @@ def main() -> None:
                     test = make_point_on_surface(
                         n_trajectories, args.n_action, "sphere", random_state=seed + 1000
                     )
-                    with warnings.catch_warnings(record=True) as caught:
-                        warnings.simplefilter("always")
-                        model = _fit(
-                            case,
-                            kind,
-                            data,
-                            seed,
-                            args.n_basis,
-                            args.refine_basis,
-                            args.refine_removal,
-                        )
-                    undecided += any(
-                        issubclass(w.category, IdentifiabilityWarning)
-                        and "rank rule undecided" in str(w.message)
-                        for w in caught
+                    model = _fit(
+                        case,
+                        kind,
+                        data,
+                        seed,
+                        args.n_basis,
+                        args.refine_basis,
+                        args.refine_removal,
                     )
+                    step2 = getattr(model, "constraint_", model)
+                    undecided += step2.identifiability_ == "rank rule undecided"
                     found.append(int(model.n_constraints_))
                     N = model.predict_projection(test.X)
                     errors.append(metrics.nppe(test.N, N, test.Pi, test.U))

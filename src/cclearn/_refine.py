@@ -680,8 +680,7 @@ def rank_by_refinement(
         energy = float(np.sum(_projected_actions(part, X, U) ** 2)) / total
         rank_costs.append(trial.cost_after)
         rank_energies.append(energy)
-        fall = rank_costs[-2] - rank_costs[-1]
-        if fall <= share * (rank_energies[-2] - energy) or fall <= tol * unexplained:
+        if _rejection(rank_costs, rank_energies, n_rows, share, tol) is not None:
             searching = False
             if stop:
                 break
@@ -694,6 +693,18 @@ def rank_by_refinement(
     return kept, result
 
 
+def _rejection(rank_costs, rank_energies, row: int, share: float, tol: float) -> str | None:
+    """Why the rule of :func:`rank_by_refinement` rejects row ``row`` (1, 2, …) of a trace:
+    ``"too little"`` if it lowered E by at most ``tol`` × E(0), ``"smooth"`` if the motion
+    it took out was at most ``share`` not smooth; None if the row is kept."""
+    fall = rank_costs[row - 1] - rank_costs[row]
+    if fall <= tol * rank_costs[0]:
+        return "too little"
+    if fall <= share * (rank_energies[row - 1] - rank_energies[row]):
+        return "smooth"
+    return None
+
+
 def doubtful_rejection(
     rank_costs, rank_energies, n_kept: int, share: float = RANK_SHARE, tol: float = RANK_TOL
 ) -> tuple[float, float] | None:
@@ -703,19 +714,21 @@ def doubtful_rejection(
     Returns
     -------
     (share_not_smooth, fall) or None
-        For a row rejected on its share (its fall of E passed ``tol``) that lowered E by
-        at least :data:`RANK_DOUBT` × E(0): the share of the motion it took out that was
-        not smooth, and its fall of E as a share of E(0). None if every row was kept, the
-        row was rejected for lowering E by almost nothing, or it lowered E as little as a
-        row too many does.
+        For a row the rule rejected as smooth (:func:`_rejection`) that lowered E by at
+        least :data:`RANK_DOUBT` × E(0): the share of the motion it took out that was not
+        smooth, and its fall of E as a share of E(0). None if every row was kept, the row
+        was rejected for lowering E by almost nothing, or it lowered E as little as a row
+        too many does.
     """
-    if len(rank_costs) <= n_kept + 1:  # every row was kept
+    row = n_kept + 1
+    if len(rank_costs) <= row:  # every row was kept
         return None
-    fall = rank_costs[n_kept] - rank_costs[n_kept + 1]
-    if fall <= tol * rank_costs[0] or fall < RANK_DOUBT * rank_costs[0]:
+    if _rejection(rank_costs, rank_energies, row, share, tol) != "smooth":
         return None
-    rejected = float(non_smooth_shares(rank_costs, rank_energies)[n_kept])
-    return (rejected, fall / rank_costs[0]) if rejected < share else None
+    fall = (rank_costs[n_kept] - rank_costs[row]) / rank_costs[0]
+    if fall < RANK_DOUBT:
+        return None
+    return float(non_smooth_shares(rank_costs, rank_energies)[n_kept]), fall
 
 
 def rank_trace_text(rank_costs, rank_energies) -> str:
