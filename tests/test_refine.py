@@ -112,10 +112,12 @@ def test_the_removal_term_keeps_the_true_row_of_the_sphere():
     0–2, ``benchmarks/sphere_tilted_row.py``). Weighing the motion taken out keeps the row
     that takes out the least, and the row kept is then refined on E alone.
 
-    Whether the plain rule then drops the row depends on the machine's last bits: here
-    its row took out 28 % of Σ‖u‖² at 0.8 % not smooth (S = 0) with NumPy 2, but 4.2 % at
-    5.3 % (S = 1) with the minimum versions on an AMD EPYC. The test checks what holds on
-    both: the weighed row takes out less, and more of it is not smooth."""
+    Whether the plain rule then drops the row depends on the machine's last bits. With
+    NumPy 2 its row takes out 28 % of Σ‖u‖² at 0.8 % not smooth, and S = 0
+    (``python benchmarks/sphere_tilted_row.py --seeds 1``, the same fits). With the minimum
+    versions on an AMD EPYC this fit's row came out just above RANK_SHARE, and S = 1. The
+    test checks what holds on both: the weighed row takes out less, and more of it is not
+    smooth."""
     data = make_point_on_surface(30, 4, "sphere", random_state=0)
     test = make_point_on_surface(30, 4, "sphere", random_state=1000)
     step1 = NullSpaceComponent(16, linear_features=True, task_weight="auto", random_state=0)
