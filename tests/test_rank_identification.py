@@ -31,6 +31,15 @@ def test_generator_shapes_and_ground_truth():
     np.testing.assert_allclose(sphere.A[:, 0], radial, atol=1e-12)
 
 
+def test_generator_free_motion():
+    """n_constraints=0 on planes: no constraint, u = π (a problem whose S is 0)."""
+    data = make_point_on_surface(4, 3, n_constraints=0, n_steps=6, random_state=3)
+    assert data.A.shape == (24, 0, 3) and data.b.shape == (24, 0)
+    np.testing.assert_array_equal(data.U, data.Pi)
+    np.testing.assert_array_equal(data.U_ts, 0.0)
+    np.testing.assert_array_equal(data.N, np.broadcast_to(np.eye(3), (24, 3, 3)))
+
+
 def test_generator_task_modes():
     per = make_point_on_surface(6, 3, random_state=2)
     fixed = make_point_on_surface(6, 3, task="fixed", random_state=2)
@@ -46,7 +55,8 @@ def test_generator_task_modes():
         ({"n_action": 1}, "n_action must be an integer >= 2, got 1"),
         ({"surface": "cube"}, "surface must be one of"),
         ({"task": "random"}, "task must be one of"),
-        ({"n_constraints": 3}, "n_constraints must be an integer from 1 to 2"),
+        ({"n_constraints": 3}, "n_constraints must be an integer from 0 to 2"),
+        ({"n_constraints": -1}, "n_constraints must be an integer from 0 to 2"),
         ({"surface": "sphere", "n_constraints": 2}, "from 1 to 1 for surface='sphere'"),
         ({"n_trajectories": 0}, "n_trajectories must be a positive integer; got 0"),
         ({"dt": -0.1}, "dt must be > 0"),
@@ -60,9 +70,12 @@ def test_generator_rejects_bad_parameters(params, message):
 # ---------------------------------------------------------- unidentifiable: warnings
 def test_no_task_part_warns_and_names_the_reason():
     data = make_point_on_surface(30, 3, "plane", task="none", random_state=0)
-    with pytest.warns(IdentifiabilityWarning, match=r"no task part.*b = 0.*n_constraints"):
+    with pytest.warns(
+        IdentifiabilityWarning, match=r"no task part.*b = 0.*n_constraints"
+    ) as caught:
         model = _fit(data, "state_independent")
     assert model.constraint_.identifiability_ == "no task part"
+    assert caught[0].message.reason == "no task part"  # the reason, for code to read
 
 
 def test_task_part_fixed_by_the_state_warns_and_names_the_reason():

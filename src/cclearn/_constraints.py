@@ -309,7 +309,9 @@ default="state_dependent"
         The reason of an :class:`~cclearn.IdentifiabilityWarning` raised by the fit
         (``"no task part"`` or ``"task part fixed by the state"``; on a constraint that
         ``ProjectionLearner(refine="rank")`` chose S for, also ``"rank rule
-        undecided"``), else None.
+        undecided"`` or ``"rows within the noise"``; on any constraint a
+        ``ProjectionLearner`` chose S for, also ``"no null space left"``:
+        :mod:`cclearn._noise_check`), else None. The first reason raised is recorded.
     n_iter_ : int
         Levenberg–Marquardt iterations run in the whole fit (every start and vector).
     stop_reason_ : str

@@ -26,16 +26,20 @@ from sklearn.utils.validation import check_is_fitted
 from ._base import ActionEstimator
 from ._closed_form import ClosedFormConstraint
 from ._constraints import ConstraintModel
+from ._noise_check import RICHER_BASIS, warn_if_within_noise, within_noise
 from ._null_space import NullSpaceComponent, _candidates
 from ._persistence import persist_state, restore_state
 from ._refine import (
     RANK_SHARE,
     REFINABLE_KINDS,
     doubtful_rejection,
+    rbf_smooth_functions,
     refine_rank,
     refine_with_null_space,
+    refinement_smooth_functions,
 )
 from ._step2 import IdentifiabilityWarning
+from ._threads import single_threaded_blas
 from ._validation import (
     check_actions,
     check_choice,
@@ -429,6 +433,7 @@ default="state_dependent"
                 constraint.n_basis = null_space.n_basis_
             constraint.width_scale = null_space.width_scale_
         U_ts, U_ns = null_space.decompose(X, U)
+        null_space_share = float(np.sum(U_ns**2)) / max(float(np.sum(U**2)), 1e-300)
         _log.info("step 2: constraint (%s, %s)", constraint.kind, _method_of(constraint))
         constraint.fit(X, U_ns, U_ts)
         self.null_space_ = null_space
@@ -442,7 +447,53 @@ default="state_dependent"
             self.refine_fit(X, U)
         else:
             self._set_iterations()
+        if constraint.n_constraints is None:  # S was chosen: could its rows be noise?
+            self._check_noise(X, U, null_space_share)
         return self
+
+    def _smooth_bases(self, X, U, refine_basis):
+        """The rows a refinement uses and an iterator over smooth functions on them for
+        :func:`~cclearn._noise_check.within_noise`: the fit's own (its refinement's:
+        ``refine_basis`` RBFs, or step 1's), then :data:`RICHER_BASIS` times as many
+        RBFs (at most a quarter of the rows), built only if asked for."""
+        X, U, smooth = refinement_smooth_functions(
+            self.null_space_, X, U, refine_basis, self.linear_features, self.random_state
+        )
+
+        def bases():
+            yield smooth
+            richer = min(RICHER_BASIS * smooth.shape[1], len(X) // 4)
+            if richer > smooth.shape[1]:
+                with single_threaded_blas():
+                    yield rbf_smooth_functions(X, richer, self.linear_features, self.random_state)
+
+        return X, U, bases()
+
+    def _within_noise(self, constraint, X, U) -> bool:
+        """Whether the weakest row of the refined ``constraint`` is within the noise
+        (:func:`~cclearn._noise_check.within_noise`)."""
+        X, U, bases = self._smooth_bases(X, U, self.refine_basis)
+        return within_noise(constraint.predict_constraint(X), U, bases, True) is not None
+
+    def _check_noise(self, X, U, null_space_share: float) -> None:
+        """Warn where the rows kept may be noise (:func:`warn_if_within_noise`), and
+        record the reason on ``constraint_`` unless it already holds one.
+
+        Rows are weighed only where ``refine="rank"`` chose S: that rule keeps a row for
+        its non-smooth motion, which must then stand out of the noise. Ñ u is weighed on
+        the refinement's smooth functions and rows (``refine_basis`` RBFs where given:
+        on a sphere in R^5 step 1's 16 leave null-space motion unexplained that would
+        pass for noise), then on richer ones. Algorithm 1 keeps rows for other reasons
+        too, and its rows are checked for S = Q only (:mod:`cclearn._noise_check`).
+        """
+        if self.n_constraints_ == 0:
+            return
+        by_rank = self.refinement_ is not None and "rank_costs" in self.refinement_
+        X, U, bases = self._smooth_bases(X, U, self.refine_basis if by_rank else None)
+        rows = self.constraint_.predict_constraint(X)
+        reason = warn_if_within_noise(rows, U, bases if by_rank else None, null_space_share)
+        if reason is not None and self.constraint_.identifiability_ is None:
+            self.constraint_.identifiability_ = reason
 
     def refine_fit(self, X: ArrayLike, U: ArrayLike) -> ProjectionLearner:
         """Refine the fitted constraint with the training data (:mod:`cclearn._refine`).
@@ -532,8 +583,10 @@ default="state_dependent"
         constraint.identifiability_ = step2.identifiability_
         kept = int(constraint.n_constraints_)
         doubt = doubtful_rejection(result.rank_costs, result.rank_energies, kept)
-        if doubt is not None:
-            warnings.warn(
+        # with rows kept within the noise the rejected row was likely noise too: the fit
+        # says so (_check_noise) instead of saying that S may be too low
+        if doubt is not None and not self._within_noise(constraint, X, U):
+            message = (
                 f"S = {kept} may be too low (rank rule undecided): the refinement rejected "
                 f"row {kept + 1} because only {doubt[0]:.1%} of the motion it took out of u "
                 f"was not a smooth function of x (a row must show {RANK_SHARE:.0%}), yet it "
@@ -542,10 +595,9 @@ default="state_dependent"
                 "functions may be absorbing the task motion (they leave only "
                 f"{result.rank_costs[0]:.2g} of the action energy unexplained), as with few "
                 "demonstrations for the state's dimension. Record more demonstrations, try "
-                "fewer functions (refine_basis), or give n_constraints.",
-                IdentifiabilityWarning,
-                stacklevel=4,
+                "fewer functions (refine_basis), or give n_constraints."
             )
+            warnings.warn(IdentifiabilityWarning(message, "rank rule undecided"), stacklevel=4)
             if constraint.identifiability_ is None:
                 constraint.identifiability_ = "rank rule undecided"
         self.constraint_ = constraint

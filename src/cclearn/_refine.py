@@ -79,6 +79,7 @@ __all__ = [
     "rank_by_refinement",
     "rank_trace_text",
     "rbf_smooth_functions",
+    "refinement_smooth_functions",
     "refine_constraint",
     "refine_rank",
     "held_out_error",
@@ -481,6 +482,27 @@ def refine_with_null_space(
         result = refine_constraint(constraint, X, U, spectral.left[:, :k])
     _finish(result, null_space, spectral, costs, choice, update_null_space)
     return result
+
+
+def refinement_smooth_functions(null_space, X, U, smooth_basis, linear_features, random_state):
+    """The rows and the smooth functions a refinement weighs Ñ u on: step 1's spectral
+    coordinates (after :func:`refine_with_null_space` or :func:`refine_rank` updated
+    ``null_space`` to the basis they chose), or with ``smooth_basis`` the RBFs of
+    :func:`rbf_smooth_functions`, on the rows of :func:`_refinement_rows`.
+
+    Returns
+    -------
+    X : ndarray of shape (m, n_state)
+    U : ndarray of shape (m, n_action)
+    smooth : ndarray of shape (m, k)
+        Orthonormal columns.
+    """
+    X, U = _refinement_rows(X, U, random_state)
+    with single_threaded_blas():
+        if smooth_basis is not None:
+            return X, U, rbf_smooth_functions(X, smooth_basis, linear_features, random_state)
+        spectral, k = null_space._smooth_coordinates(X)
+    return X, U, spectral.left[:, :k]
 
 
 def _refinement_rows(X, U, random_state):

@@ -155,7 +155,22 @@ class ConstraintPredictions:
 
 
 class IdentifiabilityWarning(UserWarning):
-    """The data cannot identify the number of constraints S; the message says why."""
+    """The data cannot identify the number of constraints S; the message says why.
+
+    Parameters
+    ----------
+    message : str
+    reason : str or None, default=None
+        The reason in a few words (``"no task part"``, ``"task part fixed by the
+        state"``, ``"rank rule undecided"``, ``"rows within the noise"``, ``"no null
+        space left"``; ``"thin margin"`` from :func:`cclearn.recordings.fit_surface`), as
+        the fitted constraint's ``identifiability_`` records it: a caught warning's
+        ``message.reason``.
+    """
+
+    def __init__(self, message: str, reason: str | None = None):
+        super().__init__(message)
+        self.reason = reason
 
 
 #: Below this share of the action energy Σ‖u‖², the part of ũ_ts that varies between
@@ -260,5 +275,5 @@ def warn_if_unidentifiable(
             "comes out either way). Record demonstrations whose task targets differ (e.g. a "
             "target drawn per trajectory) through the same states, or give n_constraints."
         )
-    warnings.warn(message, IdentifiabilityWarning, stacklevel=3)
+    warnings.warn(IdentifiabilityWarning(message, reason), stacklevel=3)
     return reason

@@ -24,6 +24,7 @@ from numpy.typing import ArrayLike
 from .. import metrics
 from .._atomic import atomic_output
 from .._plotting import new_figure, save_figure
+from .._step2 import IdentifiabilityWarning
 from ._checkpoint import active_folder, load_trial, store_trial, trial_key
 
 __all__ = [
@@ -183,6 +184,16 @@ def run_time_text(summary: Mapping[str, Any], *, capital: bool = True) -> str:
     return text
 
 
+def _quietly(function: Callable[..., Any], seed: int, **kwargs: Any) -> Any:
+    """``function(seed, **kwargs)``, ignoring :class:`~cclearn.IdentifiabilityWarning`:
+    a trial records the S it found, and a warning per trial, printed by the worker
+    through the progress bar, would only garble it (noisy trials warn that their rows
+    may be noise, ``cclearn._noise_check``)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", IdentifiabilityWarning)
+        return function(seed, **kwargs)
+
+
 def run_trials(
     function: Callable[..., Any],
     seeds: Sequence[int],
@@ -217,7 +228,7 @@ def run_trials(
                 collected[index] = result
             else:
                 missing.append(index)
-    tasks = [delayed(function)(seeds[index], **kwargs) for index in missing]
+    tasks = [delayed(_quietly)(function, seeds[index], **kwargs) for index in missing]
     # inside trial_backend("dask"): every worker of the cluster, whatever n_jobs says
     n_jobs = -1 if _ON_CLUSTER else n_jobs
     results: Iterable[Any] = []

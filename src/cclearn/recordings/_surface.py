@@ -262,13 +262,12 @@ def fit_surface(
             f"of an average direction's (shares {listed}; {how})"
         )
         if uncertain:
-            warnings.warn(
+            message = (
                 f"the number of constraints S = {S} rests on a thin margin: held-out shares "
                 f"{listed} against the threshold {share:g} (within a factor 1.5). Check the "
-                "fit (e.g. validate_surface) or give n_constraints.",
-                IdentifiabilityWarning,
-                stacklevel=2,
+                "fit (e.g. validate_surface) or give n_constraints."
             )
+            warnings.warn(IdentifiabilityWarning(message, "thin margin"), stacklevel=2)
         model = make_model(n_constraints=S).fit(X, U)
         return SurfaceFit(
             model, S, text, nan, nan, direction_energies, shares, share, uncertain

@@ -15,7 +15,8 @@ Notation (Lin & Howard, §2) and variable names::
 Surfaces
 --------
 * ``"plane"``: S planes with orthonormal normals (a random tilt), a(x) = A x and A constant;
-  ``n_constraints=1`` is the tilted plane, more are several planes at once.
+  ``n_constraints=1`` is the tilted plane, more are several planes at once, and 0 leaves
+  the point free (u = π, true S = 0).
 * ``"sphere"``: a(x) = ‖x‖, the distance from the origin, so A(x) = xᵀ/‖x‖ (the radial unit
   vector) depends on the state.
 
@@ -91,7 +92,8 @@ def make_point_on_surface(
         Constraint: ``n_constraints`` planes (constant A) or a sphere about the origin
         (A(x) = xᵀ/‖x‖).
     n_constraints : int, default=1
-        S, the number of planes, from 1 to Q − 1; must be 1 for ``"sphere"``.
+        S, the number of planes, from 0 to Q − 1 (0: no constraint, the point moves
+        freely with u = π); must be 1 for ``"sphere"``.
     task : {"per_trajectory", "fixed", "none"}, default="per_trajectory"
         How the target a* of b = k (a* − a(x)) is drawn: per trajectory (S identifiable),
         once for all trajectories (b a fixed function of x), or not at all (b = 0).
@@ -131,14 +133,14 @@ def make_point_on_surface(
     n_action = int(n_action)
     surface = _check_choice(surface, "surface", SURFACES)
     task = _check_choice(task, "task", TASK_MODES)
-    top = 1 if surface == "sphere" else n_action - 1
+    bottom, top = (1, 1) if surface == "sphere" else (0, n_action - 1)
     if (
         isinstance(n_constraints, bool)
         or not isinstance(n_constraints, Integral)
-        or not 1 <= n_constraints <= top
+        or not bottom <= n_constraints <= top
     ):
         raise ValueError(
-            f"n_constraints must be an integer from 1 to {top} for surface={surface!r} and "
+            f"n_constraints must be an integer from {bottom} to {top} for surface={surface!r} and "
             f"n_action={n_action}, got {n_constraints!r}."
         )
     n_constraints = int(n_constraints)

@@ -1,0 +1,214 @@
+"""Does the fit say so when the constraint rows it keeps are noise?
+
+Run on demand:  python benchmarks/noise_contrast.py [--seeds 3] [--groups free planes toy arm]
+
+Both rules for S keep a row for the motion it takes out that is not a smooth function of x,
+and noise is such motion, in every direction. ``ProjectionLearner`` therefore compares the
+two rates (:mod:`cclearn._noise_check`): ρ, the non-smooth motion a row takes out over
+that left per free direction (the weakest row where ``refine="rank"`` chose S, the mean
+over the rows where Algorithm 1 did), and warns (``IdentifiabilityWarning``, "rows within
+the noise") where it is below ``NOISE_CONTRAST`` = 2 on the fit's smooth functions and on
+``RICHER_BASIS`` times as many, or ("no null space left") when S = Q. Groups:
+
+* ``free``: a point moving freely in R^Q (Q = 2, 3, 5; ``make_point_on_surface`` with
+  ``n_constraints=0``: u = π, an attractor and a rotation, 30 trajectories of 40 steps;
+  true S = 0), with Gaussian noise of standard deviation σ times the RMS action added to
+  every component of u (σ = 0, 0.01, 0.1); the defaults (``refine="auto"``) and
+  ``refine="rank", task_weight="auto"``;
+* ``planes``: ``make_point_on_surface`` planes (Q = 3 with S = 1, Q = 5 with S = 2; 30
+  trajectories) with the same noise, ``refine="rank", task_weight="auto"``;
+* ``toy``: the paper's limit-cycle toy (150 points, the protocol of ``cclearn reproduce
+  toy``: a constant constraint, 16 basis functions) at the noise levels of ``cclearn
+  reproduce sweep-noise`` (noise added to π, its variance that share of u's);
+* ``arm``: the three-link arm (50 trajectories, 100 basis functions, the defaults), each
+  constraint;
+* ``algorithm1``: fits whose S Algorithm 1 chose right, to show why its rows are checked
+  for S = Q only: the wiping test's arm (``make_wiping``, 20 × 150 samples, the table's
+  normal a row with b = 0), the toy with 80 points and 6 basis functions, and with 300
+  points and 8 (ρ here is the mean over the rows, on step 1's functions);
+* ``lwr`` (not run by default: slow): the 7-joint arm of ``cclearn reproduce lwr``, each
+  constraint, fitted as a user would fit cclearn's learn Λ there
+  (``ProjectionLearner("selection", refine="rank")`` with the experiment's basis and
+  ``task_weight``; training data made as one of its trials makes them, for seeds 0, 1, …).
+
+Prints one row per case and fitting: S per seed, ρ per seed on step 1's smooth functions
+(NaN: S = 0 or S = Q), ρ of each row (:func:`cclearn._noise_check.row_contrasts`) for the
+seed whose weakest row is weakest, and the reasons of the ``IdentifiabilityWarning``
+raised per seed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+import warnings
+
+import numpy as np
+
+from cclearn import IdentifiabilityWarning, ProjectionLearner
+from cclearn._noise_check import noise_contrast, row_contrasts
+from cclearn.systems import make_arm, make_point_on_surface, make_toy
+
+RANK = {"refine": "rank", "task_weight": "auto"}
+NOISE = (0.0, 0.01, 0.1)
+N_BASIS = {2: 16, 3: 16, 5: 24}
+
+
+def noisy(U, sigma: float, seed: int):
+    """U plus Gaussian noise of standard deviation σ · RMS(u) in every component."""
+    if sigma == 0:
+        return U
+    rng = np.random.default_rng([seed, 1])
+    scale = sigma * np.sqrt(np.mean(np.sum(U**2, axis=1)))
+    return U + scale * rng.standard_normal(U.shape)
+
+
+def fit(X, U, **params):
+    """The fitted model, its ρ and the reasons of the warnings it raised."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", IdentifiabilityWarning)
+        model = ProjectionLearner(**params).fit(X, U)
+    reasons = sorted(
+        {w.message.reason for w in caught if issubclass(w.category, IdentifiabilityWarning)}
+    )
+    spectral, k = model.null_space_._smooth_coordinates(X)
+    by_rank = model.refinement_ is not None and "rank_costs" in model.refinement_
+    rows = model.constraint_.predict_constraint(X)
+    rho = noise_contrast(rows, U, spectral.left[:, :k], weakest=by_rank)
+    return model, (rho, row_contrasts(rows, U, spectral.left[:, :k])), reasons
+
+
+def row(label: str, true_s: int, results, seconds: float) -> None:
+    found = [m.n_constraints_ for m, _, _ in results]
+    rhos = " ".join(f"{rho:.3g}" for _, (rho, _), _ in results)
+    weakest = min(
+        (contrasts for _, (_, contrasts), _ in results if contrasts.size),
+        key=np.min,
+        default=np.zeros(0),
+    )
+    per_row = " ".join(f"{value:.3g}" for value in weakest) or "-"
+    reasons = " | ".join(", ".join(r) or "-" for _, _, r in results)
+    right = sum(s == true_s for s in found)
+    print(
+        f"| {label} | {true_s} | {right}/{len(found)} | {found} | {rhos} | {per_row} | {reasons} "
+        f"| {seconds:.1f} |",
+        flush=True,
+    )
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, default=3)
+    parser.add_argument(
+        "--groups",
+        nargs="+",
+        default=["free", "planes", "toy", "arm"],
+        choices=["free", "planes", "toy", "arm", "algorithm1", "lwr"],
+    )
+    args = parser.parse_args()
+    seeds = range(args.seeds)
+    print(
+        "| case | true S | S right | S per seed | ρ per seed | ρ of each row, fit with the "
+        "weakest row | warnings per seed | s per fit |"
+    )
+    print("|---|---|---|---|---|---|---|---|")
+
+    def case(label, true_s, make, **params):
+        start = time.perf_counter()
+        results = []
+        for seed in seeds:
+            X, U = make(seed)
+            results.append(fit(X, U, random_state=seed, **params))
+        row(label, true_s, results, (time.perf_counter() - start) / len(seeds))
+
+    if "free" in args.groups:
+        for name, params in (("defaults", {}), ("refine=rank", RANK)):
+            for q in (2, 3, 5):
+                for sigma in NOISE:
+
+                    def make(seed, q=q, sigma=sigma):
+                        data = make_point_on_surface(30, q, n_constraints=0, random_state=seed)
+                        return data.X, noisy(data.U, sigma, seed)
+
+                    case(
+                        f"free, Q = {q}, σ = {sigma}, {name}",
+                        0,
+                        make,
+                        n_basis=N_BASIS[q],
+                        **params,
+                    )
+    if "planes" in args.groups:
+        for q, s_true in ((3, 1), (5, 2)):
+            for sigma in NOISE:
+
+                def make(seed, q=q, s_true=s_true, sigma=sigma):
+                    data = make_point_on_surface(30, q, n_constraints=s_true, random_state=seed)
+                    return data.X, noisy(data.U, sigma, seed)
+
+                label = f"planes, Q = {q}, σ = {sigma}, refine=rank"
+                case(label, s_true, make, n_basis=N_BASIS[q], **RANK)
+    if "toy" in args.groups:
+        for level in (0.0, 0.01, 0.02, 0.05, 0.1):
+
+            def make(seed, level=level):
+                data = make_toy(150, "limit_cycle", noise=level, random_state=seed)
+                return data.X, data.U
+
+            case(f"toy, noise {level}", 1, make, kind="state_independent", n_basis=16)
+    if "arm" in args.groups:
+        for constraint in ("xz", "xtheta", "ztheta"):
+
+            def make(seed, constraint=constraint):
+                data = make_arm(constraint, n_trajectories=50, random_state=seed)
+                return data.X, data.U
+
+            case(f"arm, {constraint}", 2, make, n_basis=100)
+    if "algorithm1" in args.groups:
+        from cclearn.experiments.wiping import _step1
+        from cclearn.systems.wiping import Table, WipingArm, make_wiping
+
+        arm = WipingArm()
+
+        def wiping(seed):
+            data = make_wiping(Table(20.0, 0.0, -0.04), 20, 150, arm=arm, random_state=3 + seed)
+            return data.X, data.U
+
+        selection = {"jacobian": arm.chain.jacobian_function(), "refine": False}
+        case("wiping arm, Algorithm 1", 3, wiping, kind="selection", null_space=_step1(50),
+             **selection)  # fmt: skip
+        for n, n_basis in ((80, 6), (300, 8)):
+
+            def toy(seed, n=n):
+                data = make_toy(n, "limit_cycle", random_state=seed)
+                return data.X, data.U
+
+            case(f"toy, {n} points, {n_basis} functions", 1, toy, n_basis=n_basis, n_restarts=1)
+    if "lwr" in args.groups:
+        from cclearn.experiments._common import split_seed
+        from cclearn.experiments.lwr import ARMS, TASK_WEIGHT
+        from cclearn.systems import make_seven_dof
+        from cclearn.systems.seven_dof import SEVEN_DOF_CONSTRAINTS
+
+        chain = ARMS["iiwa14"]()
+        for constraint in SEVEN_DOF_CONSTRAINTS:
+
+            def make(seed, constraint=constraint):
+                train_seed = split_seed(seed, 3)[0]  # the trial's training data
+                data = make_seven_dof(constraint, 50, random_state=train_seed, arm=chain)
+                return data.X, data.U
+
+            true_s = len(make_seven_dof(constraint, 1, n_steps=2, arm=chain).A[0])
+            case(
+                f"lwr, {constraint}",
+                true_s,
+                make,
+                kind="selection",
+                jacobian=chain.jacobian_function(),
+                refine="rank",
+                n_basis=100,
+                task_weight=TASK_WEIGHT,
+            )
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,243 @@
+"""Whether the constraint rows of a whole fit stand out of the noise.
+
+Notation (paper → code)
+-----------------------
+u_n                 ``U[n]``                           actions
+Ã(x_n)              ``rows[n]``                        learnt constraint rows, S × Q
+Ñ_k(x_n)            -                                  projection onto the complement of
+                                                       rows 1 … k (Ñ_S = Ñ, Ñ_0 = I)
+β(x)                ``smooth`` (orthonormal columns)   step 1's smooth functions of x
+E(v)                :func:`non_smooth_energy`          Σ‖v − Π_β v‖², the motion of v that
+                                                       is not a smooth function of x
+S, Q                ``n_constraints``, ``n_action``
+
+Both rules for S (eq. (9) in Algorithm 1, and the refinement's with ``refine="rank"``)
+keep a row for the motion it takes out that is not a smooth function of the state: the
+task motion, which differs between demonstrations through the same states. Noise differs
+too, and in every direction alike, so on noisy data both rules can take noise for task
+motion and return rows too many without a word (``benchmarks/noise_contrast.py``).
+
+The check compares two rates of non-smooth motion: what row k takes out once the rows
+before it have, E(Ñ_{k−1} u) − E(Ñ_k u), and what is left per free direction,
+E(Ñ u) / (Q − S). Their ratio is row k's *noise contrast* ρ_k (:func:`row_contrasts`).
+With noise of variance σ² in every direction and task motion of variance τ² along the
+row, ρ_k ≈ (τ² + σ²) / σ² = 1 + τ²/σ²: a row of pure noise has ρ_k ≈ 1 (a little more, as
+the fit turns it towards the largest noise), and ρ_k < :data:`NOISE_CONTRAST` = 2 means
+task motion weaker than the noise. Motion that the smooth functions miss passes for
+noise in E, so a row below the threshold is weighed again on :data:`RICHER_BASIS` times
+as many functions, which explain such motion and cannot explain noise
+(:func:`within_noise`).
+
+``ProjectionLearner`` weighs the rows this way where ``refine="rank"`` chose S: that rule
+keeps a row only for its non-smooth motion, which must then stand out of the noise. A row
+below the threshold on both bases raises an :class:`~cclearn.IdentifiabilityWarning`
+(reason ``"rows within the noise"``). Algorithm 1 is not weighed so: it also keeps rows
+that carry no motion at all (b = 0 along them, as the table's normal in the wiping
+experiment, ρ 0.84), and its single rows are not fitted to the non-smooth motion (the
+toy's row with 6 or 8 functions scores 1.2 and 2.0 at worst over 3 seeds, S right; both
+from ``benchmarks/noise_contrast.py --groups algorithm1``). Every fit that chose S is
+checked for S = Q: a fit that took every direction for a constraint leaves no null space
+(Ñ = 0), and when step 1 found null-space motion carrying at least
+:data:`NULL_SPACE_SHARE` of the action energy it contradicts it (reason ``"no null space
+left"``). The choice of S is not changed: the warning says S may be too high, and why.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Iterable
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ._step2 import IdentifiabilityWarning
+
+__all__ = [
+    "NOISE_CONTRAST",
+    "NULL_SPACE_SHARE",
+    "RICHER_BASIS",
+    "noise_contrast",
+    "non_smooth_energy",
+    "row_contrasts",
+    "warn_if_within_noise",
+    "within_noise",
+]
+
+#: ρ below which the rows are said to be within the noise: task motion along a row
+#: weaker than the noise per direction (ρ ≈ 1 + τ²/σ², see the module notes).
+NOISE_CONTRAST = 2.0
+
+#: With S = Q, the share of Σ‖u‖² in step 1's ũ_ns from which Ñ = 0 contradicts it.
+NULL_SPACE_SHARE = 0.01
+
+#: Rows below :data:`NOISE_CONTRAST` on the fit's smooth functions are weighed again on
+#: this many times as many RBFs (at most a quarter of the rows): smooth motion those
+#: functions miss passes for noise in E, and a richer basis explains it, as it cannot
+#: explain noise.
+RICHER_BASIS = 4
+
+
+def non_smooth_energy(smooth: NDArray[np.float64], V: NDArray[np.float64]) -> float:
+    """E(v) = Σ_n ‖v_n − (Π_β v)_n‖², Π_β the least-squares projection onto the span of
+    ``smooth`` over the samples (per action column).
+
+    Parameters
+    ----------
+    smooth : ndarray of shape (n_samples, k)
+        Orthonormal columns (step 1's spectral coordinates).
+    V : ndarray of shape (n_samples, n_action)
+
+    Returns
+    -------
+    float
+    """
+    return float(np.sum((V - smooth @ (smooth.T @ V)) ** 2))
+
+
+def row_contrasts(
+    rows: NDArray[np.float64], U: NDArray[np.float64], smooth: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """ρ_k of each constraint row on the training data (the module notes).
+
+    Rows are taken in their order: ρ_k is E(Ñ_{k−1} u) − E(Ñ_k u), the non-smooth motion
+    that row k takes out once rows 1 … k − 1 have, over E(Ñ_S u) / (Q − S), the non-smooth
+    motion left per free direction (Ñ_k the projection onto the complement of rows
+    1 … k at each sample).
+
+    Parameters
+    ----------
+    rows : ndarray of shape (n_samples, S, Q)
+        The constraint rows Ã(x_n) (any basis of their span).
+    U : ndarray of shape (n_samples, Q)
+    smooth : ndarray of shape (n_samples, k)
+        Orthonormal smooth functions of the states (step 1's).
+
+    Returns
+    -------
+    ndarray of shape (S,)
+        Empty for S = 0 or S = Q (nothing to compare with); inf where Ñ_S u is smooth.
+    """
+    n_rows, n_action = rows.shape[1:]
+    if not 0 < n_rows < n_action:
+        return np.zeros(0)
+    frame, _ = np.linalg.qr(np.swapaxes(rows, 1, 2))  # (n, Q, S): spans rows 1 … k
+    along = np.einsum("nqs,nq->ns", frame, U)
+    left = np.array(U, dtype=np.float64)
+    energies = [non_smooth_energy(smooth, left)]
+    for k in range(n_rows):  # rows, not samples: S ≤ Q − 1 passes
+        left -= frame[:, :, k] * along[:, k : k + 1]
+        energies.append(non_smooth_energy(smooth, left))
+    falls = -np.diff(energies)
+    per_free = energies[-1] / (n_action - n_rows)
+    if per_free <= 0:
+        return np.full(n_rows, np.inf)
+    return falls / per_free
+
+
+def noise_contrast(
+    rows: NDArray[np.float64],
+    U: NDArray[np.float64],
+    smooth: NDArray[np.float64],
+    weakest: bool = True,
+) -> float:
+    """ρ of the module notes: the smallest of :func:`row_contrasts` (``weakest``) or their
+    mean, the rows' span weighed as a whole; NaN for S = 0 or S = Q.
+
+    Parameters
+    ----------
+    rows : ndarray of shape (n_samples, S, Q)
+    U : ndarray of shape (n_samples, Q)
+    smooth : ndarray of shape (n_samples, k)
+    weakest : bool, default=True
+
+    Returns
+    -------
+    float
+    """
+    contrasts = row_contrasts(rows, U, smooth)
+    if not contrasts.size:
+        return float("nan")
+    return float(np.min(contrasts) if weakest else np.mean(contrasts))
+
+
+def within_noise(
+    rows: NDArray[np.float64],
+    U: NDArray[np.float64],
+    smooth_bases: Iterable[NDArray[np.float64]],
+    weakest: bool,
+) -> list[float] | None:
+    """ρ (:func:`noise_contrast`) on each of ``smooth_bases`` in turn while it stays below
+    :data:`NOISE_CONTRAST`: the list of them if it does on every basis, else None.
+
+    The bases are taken lazily (an iterator may build the next, richer one only when the
+    last did not settle it): motion that a small basis misses passes for noise, but
+    unlike noise it is explained by a richer one.
+    """
+    contrasts = []
+    for smooth in smooth_bases:
+        contrast = noise_contrast(rows, U, smooth, weakest)
+        if not contrast < NOISE_CONTRAST:  # NaN (S = 0 or Q) and inf pass
+            return None
+        contrasts.append(contrast)
+    return contrasts
+
+
+def warn_if_within_noise(
+    rows: NDArray[np.float64],
+    U: NDArray[np.float64],
+    smooth_bases: Iterable[NDArray[np.float64]] | None,
+    null_space_share: float,
+) -> str | None:
+    """Warn (:class:`~cclearn.IdentifiabilityWarning`) when the rows of a fit may be noise.
+
+    Parameters
+    ----------
+    rows : ndarray of shape (n_samples, S, Q)
+        The fit's constraint rows Ã(x_n) on its training states, in their order.
+    U : ndarray of shape (n_samples, Q)
+        The training actions.
+    smooth_bases : iterable of ndarray of shape (n_samples, k), or None
+        Orthonormal smooth functions of the training states, the fit's own first, then
+        richer ones (:func:`within_noise`, on the weakest row); None checks S = Q only
+        (for rows not kept for their non-smooth motion: see the module notes).
+    null_space_share : float
+        Σ‖ũ_ns‖² / Σ‖u‖² of step 1's fit (before any refinement).
+
+    Returns
+    -------
+    str or None
+        The reason given (``"rows within the noise"`` or ``"no null space left"``), or None
+        when no warning was raised.
+    """
+    n_constraints, n_action = rows.shape[1:]
+    if n_constraints == n_action and null_space_share >= NULL_SPACE_SHARE:
+        message = (
+            f"S = {n_action} may be too high (no null space left): every direction was "
+            "taken for a constraint, so Ñ(x) = 0 and the model explains all motion as task "
+            f"motion, yet step 1 found null-space motion carrying {null_space_share:.0%} of "
+            "the action energy. Noise varies between demonstrations in every direction, "
+            "as task motion does along constraint rows, and the rule for S then keeps a "
+            "row for each direction. Check the noise level of the data, or give "
+            f"n_constraints (at most {n_action - 1} leaves a null space)."
+        )
+        warnings.warn(IdentifiabilityWarning(message, "no null space left"), stacklevel=4)
+        return "no null space left"
+    if smooth_bases is None:
+        return None
+    contrasts = within_noise(rows, U, smooth_bases, True)
+    if contrasts is None:
+        return None
+    listed = " and ".join(f"{value:.2g}" for value in contrasts)
+    message = (
+        f"S = {n_constraints} may be too high, and the rows are set by noise more than by "
+        "task motion (rows within the noise): the weakest constraint row takes out only "
+        f"{listed} times the motion "
+        "that is not a smooth function of x left per free direction of Ñ(x) (on the fit's "
+        "smooth functions, then on richer ones; rows must show "
+        f"{NOISE_CONTRAST:g} times). Noise varies between demonstrations in every "
+        "direction, as task motion does along constraint rows, so rows of noise look like "
+        "constraints to the rule for S. Check the noise level of the data, record "
+        "demonstrations whose task targets differ more, or give n_constraints."
+    )
+    warnings.warn(IdentifiabilityWarning(message, "rows within the noise"), stacklevel=4)
+    return "rows within the noise"

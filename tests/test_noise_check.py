@@ -1,0 +1,162 @@
+"""The noise contrast ρ of a fit's constraint rows, and the warnings built on it
+(cclearn._noise_check; issue 8: a fit must not return a confident wrong S)."""
+
+import warnings
+
+import numpy as np
+import pytest
+
+from cclearn import IdentifiabilityWarning, ProjectionLearner
+from cclearn._noise_check import (
+    NOISE_CONTRAST,
+    noise_contrast,
+    non_smooth_energy,
+    row_contrasts,
+    warn_if_within_noise,
+    within_noise,
+)
+from cclearn.systems import make_point_on_surface, make_toy
+
+
+def _plane_data(n, tau, sigma, seed):
+    """u in R^3 under the constant row e_z: smooth null-space motion in x-y, task motion of
+    standard deviation τ along z that differs per sample, and isotropic noise σ; with
+    orthonormal smooth functions of x (polynomials of degree 2) and the row e_z."""
+    rng = np.random.default_rng(seed)
+    X = rng.uniform(-1.0, 1.0, (n, 2))
+    features = np.column_stack([np.ones(n), X, X**2, X[:, 0] * X[:, 1]])
+    smooth, _ = np.linalg.qr(features)
+    U = np.column_stack([X[:, 0] + X[:, 1] ** 2, X[:, 0] * X[:, 1], np.zeros(n)])
+    U[:, 2] += tau * rng.standard_normal(n)
+    U += sigma * rng.standard_normal((n, 3))
+    rows = np.broadcast_to(np.array([[0.0, 0.0, 1.0]]), (n, 1, 3))
+    return U, smooth, rows
+
+
+@pytest.mark.parametrize("seed", range(4))
+@pytest.mark.parametrize("ratio", [0.0, 1.0, 2.0])
+def test_the_contrast_is_one_plus_the_task_to_noise_ratio(seed, ratio):
+    """With noise σ² in every direction and task motion τ² along the row, ρ ≈ 1 + τ²/σ²."""
+    sigma = 0.1
+    U, smooth, rows = _plane_data(20_000, ratio * sigma, sigma, seed)
+    rho = noise_contrast(rows, U, smooth)
+    assert rho == pytest.approx(1.0 + ratio**2, rel=0.05)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_each_row_is_weighed_on_its_own(seed):
+    """A true row (task motion along z, τ²/σ² = 4) and a row too many (along y: smooth
+    null-space motion and noise only): ρ of 5 and 1, and the fit's ρ is the weaker's."""
+    U, smooth, _ = _plane_data(20_000, 0.2, 0.1, seed)
+    rows = np.broadcast_to(np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0]]), (20_000, 2, 3))
+    contrasts = row_contrasts(rows, U, smooth)
+    np.testing.assert_allclose(contrasts, [5.0, 1.0], rtol=0.05)
+    assert noise_contrast(rows, U, smooth) == contrasts[1]
+    assert noise_contrast(rows, U, smooth, weakest=False) == pytest.approx(np.mean(contrasts))
+    # what counts is the span of rows 1 … k, not the vectors given for it
+    mixed = np.stack([-2.0 * rows[:, 0], rows[:, 1] + 0.5 * rows[:, 0]], axis=1)
+    np.testing.assert_allclose(row_contrasts(mixed, U, smooth), contrasts, rtol=1e-10)
+    # and the order: the row too many first takes out its noise, then the true row the rest
+    flipped = row_contrasts(rows[:, ::-1], U, smooth)
+    np.testing.assert_allclose(flipped, [1.0, 5.0], rtol=0.05)
+
+
+def test_motion_a_richer_basis_explains_is_not_taken_for_noise():
+    """Null-space motion that degree-2 polynomials miss (sin 3x) leaves the free direction
+    non-smooth on them, as noise would; on degree-6 polynomials it is gone. The richer
+    basis is built only when the first leaves the rows within the noise."""
+    rng = np.random.default_rng(0)
+    n = 4_000
+    X = rng.uniform(-1.0, 1.0, (n, 1))
+    U = np.column_stack([np.sin(3.0 * X[:, 0]), 0.02 * rng.standard_normal(n)])
+    rows = np.broadcast_to(np.array([[0.0, 1.0]]), (n, 1, 2))
+    small, _ = np.linalg.qr(np.vander(X[:, 0], 3))
+    rich, _ = np.linalg.qr(np.vander(X[:, 0], 9))
+    assert noise_contrast(rows, U, small) < NOISE_CONTRAST  # the small basis alone
+    assert within_noise(rows, U, [small, rich], True) is None
+    assert within_noise(rows, U, [small], True) == [noise_contrast(rows, U, small)]
+
+    def bases():
+        yield rich  # settles it: the next is never asked for
+        raise AssertionError("a further basis was built although the first settled it")
+
+    assert within_noise(rows, U, bases(), True) is None
+
+
+def test_the_contrast_of_smooth_null_space_motion_is_large():
+    U, smooth, rows = _plane_data(2_000, 0.1, 0.0, 0)
+    assert noise_contrast(rows, U, smooth) > 1e6
+    # the energy is that of the non-smooth part, per column, over the samples
+    assert non_smooth_energy(smooth, smooth @ np.ones((smooth.shape[1], 3))) < 1e-20
+
+
+def test_the_contrast_is_nan_without_a_free_direction_or_a_row():
+    U, smooth, rows = _plane_data(500, 0.1, 0.1, 0)
+    assert np.isnan(noise_contrast(np.zeros((500, 0, 3)), U, smooth))
+    assert np.isnan(noise_contrast(np.broadcast_to(np.eye(3), (500, 3, 3)), U, smooth))
+
+
+def test_rows_within_the_noise_warn_with_their_reason():
+    U, smooth, rows = _plane_data(5_000, 0.05, 0.1, 1)
+    before = U.copy()
+    with pytest.warns(IdentifiabilityWarning, match=r"S = 1 may be too high") as caught:
+        reason = warn_if_within_noise(rows, U, [smooth], 0.9)
+    assert reason == "rows within the noise"
+    assert caught[0].message.reason == reason
+    assert f"rows must show {NOISE_CONTRAST:g} times" in str(caught[0].message)
+    np.testing.assert_array_equal(U, before)  # the caller's arrays are not modified
+
+
+def test_rows_above_the_noise_do_not_warn():
+    U, smooth, rows = _plane_data(5_000, 0.3, 0.1, 1)  # τ²/σ² = 9
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", IdentifiabilityWarning)
+        assert warn_if_within_noise(rows, U, [smooth], 0.9) is None
+
+
+def test_no_null_space_left_warns_where_step_1_found_null_space_motion():
+    U, smooth, _ = _plane_data(500, 0.1, 0.1, 0)
+    nothing = np.broadcast_to(np.eye(3), (500, 3, 3))  # S = Q rows: Ñ = 0
+    with pytest.warns(IdentifiabilityWarning, match=r"S = 3 .*no null space left.*60%"):
+        assert warn_if_within_noise(nothing, U, None, 0.6) == "no null space left"
+    with warnings.catch_warnings():  # step 1 found (almost) none: no contradiction
+        warnings.simplefilter("error", IdentifiabilityWarning)
+        assert warn_if_within_noise(nothing, U, None, 0.001) is None
+
+
+def _noisy_free_motion(n_action, seed, sigma=0.1):
+    """A point moving freely in R^Q (true S = 0), noise σ · RMS(u) in every component."""
+    data = make_point_on_surface(30, n_action, n_constraints=0, random_state=seed)
+    rng = np.random.default_rng([seed, 1])
+    scale = sigma * np.sqrt(np.mean(np.sum(data.U**2, axis=1)))
+    return data.X, data.U + scale * rng.standard_normal(data.U.shape)
+
+
+def test_a_rank_fit_on_noisy_free_motion_says_its_row_may_be_noise():
+    """refine="rank" takes noise for task motion here (S = 1; the truth is 0) and said
+    nothing before the check; nor does it now say that S may be too low."""
+    X, U = _noisy_free_motion(3, 1)
+    with pytest.warns(IdentifiabilityWarning, match="rows within the noise") as caught:
+        model = ProjectionLearner(refine="rank", task_weight="auto", random_state=1).fit(X, U)
+    assert model.n_constraints_ == 1  # the choice of S is not changed, only flagged
+    assert model.constraint_.identifiability_ == "rows within the noise"
+    assert [w.message.reason for w in caught] == ["rows within the noise"]
+
+
+def test_every_direction_a_constraint_says_no_null_space_is_left():
+    """The paper's toy with noise of 20 % of the action variance: Algorithm 1 keeps both
+    directions (S = 2 = Q), though step 1 found null-space motion."""
+    data = make_toy(150, "limit_cycle", noise=0.2, random_state=0)
+    with pytest.warns(IdentifiabilityWarning, match=r"S = 2 may be too high") as caught:
+        model = ProjectionLearner("state_independent", random_state=0).fit(data.X, data.U)
+    assert model.n_constraints_ == 2
+    assert model.constraint_.identifiability_ == "no null space left"
+    assert caught[0].message.reason == "no null space left"
+
+
+def test_no_check_when_s_is_given():
+    X, U = _noisy_free_motion(3, 1)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", IdentifiabilityWarning)
+        model = ProjectionLearner(n_constraints=2, random_state=1).fit(X, U)
+    assert model.constraint_.identifiability_ is None
