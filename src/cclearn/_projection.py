@@ -488,10 +488,13 @@ default="state_dependent"
         """
         if self.n_constraints_ == 0:
             return
-        by_rank = self.refinement_ is not None and "rank_costs" in self.refinement_
-        X, U, bases = self._smooth_bases(X, U, self.refine_basis if by_rank else None)
+        bases = None
+        if self.refinement_ is not None and "rank_costs" in self.refinement_:
+            X, U, bases = self._smooth_bases(X, U, self.refine_basis)
+        elif self.n_constraints_ < self.n_action_:  # Algorithm 1's rows: S = Q only
+            return
         rows = self.constraint_.predict_constraint(X)
-        reason = warn_if_within_noise(rows, U, bases if by_rank else None, null_space_share)
+        reason = warn_if_within_noise(rows, U, bases, null_space_share)
         if reason is not None and self.constraint_.identifiability_ is None:
             self.constraint_.identifiability_ = reason
 
