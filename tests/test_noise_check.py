@@ -143,6 +143,17 @@ def test_a_rank_fit_on_noisy_free_motion_says_its_row_may_be_noise():
     assert [w.message.reason for w in caught] == ["rows within the noise"]
 
 
+def test_an_unidentifiable_rank_fit_gives_that_reason_alone():
+    """Noise-free free motion is one smooth field: step 2 says S cannot be identified
+    (task part fixed by the state), and the rank rule no longer adds that S = 0 may be
+    too low, as it did for this seed."""
+    X, U = _noisy_free_motion(2, 0, sigma=0.0)
+    with pytest.warns(IdentifiabilityWarning) as caught:
+        model = ProjectionLearner(refine="rank", task_weight="auto", random_state=0).fit(X, U)
+    assert model.n_constraints_ == 0
+    assert [w.message.reason for w in caught] == ["task part fixed by the state"]
+
+
 def test_every_direction_a_constraint_says_no_null_space_is_left():
     """The paper's toy with noise of 20 % of the action variance: Algorithm 1 keeps both
     directions (S = 2 = Q), though step 1 found null-space motion."""

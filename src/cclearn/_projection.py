@@ -586,9 +586,11 @@ default="state_dependent"
         constraint.identifiability_ = step2.identifiability_
         kept = int(constraint.n_constraints_)
         doubt = doubtful_rejection(result.rank_costs, result.rank_energies, kept)
-        # with rows kept within the noise the rejected row was likely noise too: the fit
-        # says so (_check_noise) instead of saying that S may be too low
-        if doubt is not None and not self._within_noise(constraint, X, U):
+        # where step 2 found S unidentifiable, that is the reason to give; with rows kept
+        # within the noise the rejected row was likely noise too, and the fit says so
+        # (_check_noise): in neither case does it say that S may be too low
+        undecided = doubt is not None and constraint.identifiability_ is None
+        if undecided and not self._within_noise(constraint, X, U):
             message = (
                 f"S = {kept} may be too low (rank rule undecided): the refinement rejected "
                 f"row {kept + 1} because only {doubt[0]:.1%} of the motion it took out of u "
