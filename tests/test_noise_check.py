@@ -10,11 +10,11 @@ from cclearn import IdentifiabilityWarning, ProjectionLearner
 from cclearn._noise_check import (
     NOISE_CONTRAST,
     noise_contrast,
-    non_smooth_energy,
     row_contrasts,
     warn_if_within_noise,
     within_noise,
 )
+from cclearn._refine import non_smooth_energy
 from cclearn.systems import make_point_on_surface, make_toy
 
 

@@ -7,7 +7,7 @@ u_n                 ``U[n]``                           actions
 Ñ_k(x_n)            -                                  projection onto the complement of
                                                        rows 1 … k (Ñ_S = Ñ, Ñ_0 = I)
 β(x)                ``smooth`` (orthonormal columns)   step 1's smooth functions of x
-E(v)                :func:`non_smooth_energy`          Σ‖v − Π_β v‖², the motion of v that
+E(v)                ``non_smooth_energy``              Σ‖v − Π_β v‖², the motion of v that
                                                        is not a smooth function of x
 S, Q                ``n_constraints``, ``n_action``
 
@@ -50,6 +50,7 @@ from collections.abc import Iterable
 import numpy as np
 from numpy.typing import NDArray
 
+from ._refine import non_smooth_energy
 from ._step2 import IdentifiabilityWarning
 
 __all__ = [
@@ -57,7 +58,6 @@ __all__ = [
     "NULL_SPACE_SHARE",
     "RICHER_BASIS",
     "noise_contrast",
-    "non_smooth_energy",
     "row_contrasts",
     "warn_if_within_noise",
     "within_noise",
@@ -75,23 +75,6 @@ NULL_SPACE_SHARE = 0.01
 #: functions miss passes for noise in E, and a richer basis explains it, as it cannot
 #: explain noise.
 RICHER_BASIS = 4
-
-
-def non_smooth_energy(smooth: NDArray[np.float64], V: NDArray[np.float64]) -> float:
-    """E(v) = Σ_n ‖v_n − (Π_β v)_n‖², Π_β the least-squares projection onto the span of
-    ``smooth`` over the samples (per action column).
-
-    Parameters
-    ----------
-    smooth : ndarray of shape (n_samples, k)
-        Orthonormal columns (step 1's spectral coordinates).
-    V : ndarray of shape (n_samples, n_action)
-
-    Returns
-    -------
-    float
-    """
-    return float(np.sum((V - smooth @ (smooth.T @ V)) ** 2))
 
 
 def row_contrasts(

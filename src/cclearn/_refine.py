@@ -75,6 +75,7 @@ __all__ = [
     "Refinement",
     "first_rows",
     "doubtful_rejection",
+    "non_smooth_energy",
     "non_smooth_shares",
     "rank_by_refinement",
     "rank_trace_text",
@@ -342,10 +343,17 @@ def _projected_actions(constraint, X, U) -> NDArray[np.float64]:
     return U - np.einsum("nsq,nsr,nr->nq", rows, rows, U)
 
 
+def non_smooth_energy(smooth: NDArray[np.float64], V: NDArray[np.float64]) -> float:
+    """Σ_n ‖v_n − (Π_β v)_n‖², Π_β the least-squares projection onto the span of the
+    orthonormal columns ``smooth`` over the samples (per action column): the motion of
+    ``V`` (n_samples, n_action) that is not a smooth function of x."""
+    return float(np.sum((V - smooth @ (smooth.T @ V)) ** 2))
+
+
 def _unexplained_share(projected, smooth, total: float) -> float:
     """E: the share of ``total`` (Σ‖u‖²) in Ñ u (``projected``) outside the span of the
     orthonormal columns ``smooth``."""
-    return float(np.sum((projected - smooth @ (smooth.T @ projected)) ** 2)) / total
+    return non_smooth_energy(smooth, projected) / total
 
 
 def held_out_error(smooth, Y, n_folds: int) -> float:
