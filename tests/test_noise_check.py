@@ -11,7 +11,8 @@ from cclearn._noise_check import (
     NOISE_CONTRAST,
     noise_contrast,
     row_contrasts,
-    warn_if_within_noise,
+    warn_if_no_null_space,
+    warn_if_rows_within_noise,
     within_noise,
 )
 from cclearn._refine import non_smooth_energy
@@ -73,14 +74,14 @@ def test_motion_a_richer_basis_explains_is_not_taken_for_noise():
     small, _ = np.linalg.qr(np.vander(X[:, 0], 3))
     rich, _ = np.linalg.qr(np.vander(X[:, 0], 9))
     assert noise_contrast(rows, U, small) < NOISE_CONTRAST  # the small basis alone
-    assert within_noise(rows, U, [small, rich], True) is None
-    assert within_noise(rows, U, [small], True) == [noise_contrast(rows, U, small)]
+    assert within_noise(rows, U, [small, rich]) is None
+    assert within_noise(rows, U, [small]) == [noise_contrast(rows, U, small)]
 
     def bases():
         yield rich  # settles it: the next is never asked for
         raise AssertionError("a further basis was built although the first settled it")
 
-    assert within_noise(rows, U, bases(), True) is None
+    assert within_noise(rows, U, bases()) is None
 
 
 def test_the_contrast_of_smooth_null_space_motion_is_large():
@@ -100,7 +101,7 @@ def test_rows_within_the_noise_warn_with_their_reason():
     U, smooth, rows = _plane_data(5_000, 0.05, 0.1, 1)
     before = U.copy()
     with pytest.warns(IdentifiabilityWarning, match=r"S = 1 may be too high") as caught:
-        reason = warn_if_within_noise(rows, U, [smooth], 0.9)
+        reason = warn_if_rows_within_noise(rows, U, [smooth])
     assert reason == "rows within the noise"
     assert caught[0].message.reason == reason
     assert f"rows must show {NOISE_CONTRAST:g} times" in str(caught[0].message)
@@ -111,17 +112,16 @@ def test_rows_above_the_noise_do_not_warn():
     U, smooth, rows = _plane_data(5_000, 0.3, 0.1, 1)  # τ²/σ² = 9
     with warnings.catch_warnings():
         warnings.simplefilter("error", IdentifiabilityWarning)
-        assert warn_if_within_noise(rows, U, [smooth], 0.9) is None
+        assert warn_if_rows_within_noise(rows, U, [smooth]) is None
 
 
 def test_no_null_space_left_warns_where_step_1_found_null_space_motion():
-    U, smooth, _ = _plane_data(500, 0.1, 0.1, 0)
-    nothing = np.broadcast_to(np.eye(3), (500, 3, 3))  # S = Q rows: Ñ = 0
     with pytest.warns(IdentifiabilityWarning, match=r"S = 3 .*no null space left.*60%"):
-        assert warn_if_within_noise(nothing, U, None, 0.6) == "no null space left"
+        assert warn_if_no_null_space(3, 3, 0.6) == "no null space left"
     with warnings.catch_warnings():  # step 1 found (almost) none: no contradiction
         warnings.simplefilter("error", IdentifiabilityWarning)
-        assert warn_if_within_noise(nothing, U, None, 0.001) is None
+        assert warn_if_no_null_space(3, 3, 0.001) is None
+        assert warn_if_no_null_space(2, 3, 0.6) is None  # a free direction is left
 
 
 def _noisy_free_motion(n_action, seed, sigma=0.1):

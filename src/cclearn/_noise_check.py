@@ -50,8 +50,9 @@ from collections.abc import Iterable
 import numpy as np
 from numpy.typing import NDArray
 
-from ._refine import non_smooth_energy
+from ._refine import non_smooth_energy, rbf_smooth_functions, refinement_smooth_functions
 from ._step2 import IdentifiabilityWarning
+from ._threads import single_threaded_blas
 
 __all__ = [
     "NOISE_CONTRAST",
@@ -59,7 +60,9 @@ __all__ = [
     "RICHER_BASIS",
     "noise_contrast",
     "row_contrasts",
-    "warn_if_within_noise",
+    "smooth_bases",
+    "warn_if_no_null_space",
+    "warn_if_rows_within_noise",
     "within_noise",
 ]
 
@@ -143,14 +146,40 @@ def noise_contrast(
     return float(np.min(contrasts) if weakest else np.mean(contrasts))
 
 
+def smooth_bases(null_space, X, U, refine_basis, linear_features, random_state):
+    """The rows a refinement uses, and an iterator over smooth functions on them for
+    :func:`within_noise`: the refinement's own (``refine_basis`` RBFs, or step 1's;
+    :func:`~cclearn._refine.refinement_smooth_functions`), then :data:`RICHER_BASIS`
+    times as many RBFs (at most a quarter of the rows), built only if asked for.
+
+    Returns
+    -------
+    X : ndarray of shape (m, n_state)
+    U : ndarray of shape (m, n_action)
+    bases : iterator of ndarray of shape (m, k)
+    """
+    X, U, smooth = refinement_smooth_functions(
+        null_space, X, U, refine_basis, linear_features, random_state
+    )
+
+    def bases():
+        yield smooth
+        richer = min(RICHER_BASIS * smooth.shape[1], len(X) // 4)
+        if richer > smooth.shape[1]:
+            with single_threaded_blas():
+                yield rbf_smooth_functions(X, richer, linear_features, random_state)
+
+    return X, U, bases()
+
+
 def within_noise(
     rows: NDArray[np.float64],
     U: NDArray[np.float64],
     smooth_bases: Iterable[NDArray[np.float64]],
-    weakest: bool,
 ) -> list[float] | None:
-    """ρ (:func:`noise_contrast`) on each of ``smooth_bases`` in turn while it stays below
-    :data:`NOISE_CONTRAST`: the list of them if it does on every basis, else None.
+    """ρ of the weakest row (:func:`noise_contrast`) on each of ``smooth_bases`` in turn
+    while it stays below :data:`NOISE_CONTRAST`: the list of them if it does on every
+    basis, else None.
 
     The bases are taken lazily (an iterator may build the next, richer one only when the
     last did not settle it): motion that a small basis misses passes for noise, but
@@ -158,20 +187,21 @@ def within_noise(
     """
     contrasts = []
     for smooth in smooth_bases:
-        contrast = noise_contrast(rows, U, smooth, weakest)
+        contrast = noise_contrast(rows, U, smooth)
         if not contrast < NOISE_CONTRAST:  # NaN (S = 0 or Q) and inf pass
             return None
         contrasts.append(contrast)
     return contrasts
 
 
-def warn_if_within_noise(
+def warn_if_rows_within_noise(
     rows: NDArray[np.float64],
     U: NDArray[np.float64],
-    smooth_bases: Iterable[NDArray[np.float64]] | None,
-    null_space_share: float,
+    smooth_bases: Iterable[NDArray[np.float64]],
+    stacklevel: int = 2,
 ) -> str | None:
-    """Warn (:class:`~cclearn.IdentifiabilityWarning`) when the rows of a fit may be noise.
+    """Warn (:class:`~cclearn.IdentifiabilityWarning`) when the weakest row of a fit is
+    within the noise on every one of ``smooth_bases`` (:func:`within_noise`).
 
     Parameters
     ----------
@@ -179,40 +209,23 @@ def warn_if_within_noise(
         The fit's constraint rows Ã(x_n) on its training states, in their order.
     U : ndarray of shape (n_samples, Q)
         The training actions.
-    smooth_bases : iterable of ndarray of shape (n_samples, k), or None
+    smooth_bases : iterable of ndarray of shape (n_samples, k)
         Orthonormal smooth functions of the training states, the fit's own first, then
-        richer ones (:func:`within_noise`, on the weakest row); None checks S = Q only
-        (for rows not kept for their non-smooth motion: see the module notes).
-    null_space_share : float
-        Σ‖ũ_ns‖² / Σ‖u‖² of step 1's fit (before any refinement).
+        richer ones (:func:`smooth_bases`).
+    stacklevel : int, default=2
+        Of the warning, as for :func:`warnings.warn` from the caller.
 
     Returns
     -------
     str or None
-        The reason given (``"rows within the noise"`` or ``"no null space left"``), or None
-        when no warning was raised.
+        ``"rows within the noise"`` when the warning was raised, else None.
     """
-    n_constraints, n_action = rows.shape[1:]
-    if n_constraints == n_action and null_space_share >= NULL_SPACE_SHARE:
-        message = (
-            f"S = {n_action} may be too high (no null space left): every direction was "
-            "taken for a constraint, so Ñ(x) = 0 and the model explains all motion as task "
-            f"motion, yet step 1 found null-space motion carrying {null_space_share:.0%} of "
-            "the action energy. Noise varies between demonstrations in every direction, "
-            "as task motion does along constraint rows, and the rule for S then keeps a "
-            "row for each direction. Check the noise level of the data, or give "
-            f"n_constraints (at most {n_action - 1} leaves a null space)."
-        )
-        warnings.warn(IdentifiabilityWarning(message, "no null space left"), stacklevel=4)
-        return "no null space left"
-    if smooth_bases is None:
-        return None
-    contrasts = within_noise(rows, U, smooth_bases, True)
+    contrasts = within_noise(rows, U, smooth_bases)
     if contrasts is None:
         return None
     listed = " and ".join(f"{value:.2g}" for value in contrasts)
     message = (
-        f"S = {n_constraints} may be too high, and the rows are set by noise more than by "
+        f"S = {rows.shape[1]} may be too high, and the rows are set by noise more than by "
         "task motion (rows within the noise): the weakest constraint row takes out only "
         f"{listed} times the motion "
         "that is not a smooth function of x left per free direction of Ñ(x) (on the fit's "
@@ -222,5 +235,43 @@ def warn_if_within_noise(
         "constraints to the rule for S. Check the noise level of the data, record "
         "demonstrations whose task targets differ more, or give n_constraints."
     )
-    warnings.warn(IdentifiabilityWarning(message, "rows within the noise"), stacklevel=4)
-    return "rows within the noise"
+    reason = "rows within the noise"
+    warnings.warn(IdentifiabilityWarning(message, reason), stacklevel=stacklevel + 1)
+    return reason
+
+
+def warn_if_no_null_space(
+    n_constraints: int, n_action: int, null_space_share: float, stacklevel: int = 2
+) -> str | None:
+    """Warn (:class:`~cclearn.IdentifiabilityWarning`) when a fit took every direction
+    for a constraint (S = Q, Ñ = 0) although step 1 found null-space motion.
+
+    Parameters
+    ----------
+    n_constraints, n_action : int
+        The fit's S, and Q.
+    null_space_share : float
+        Σ‖ũ_ns‖² / Σ‖u‖² of step 1's fit (before any refinement); from
+        :data:`NULL_SPACE_SHARE` on, Ñ = 0 contradicts it.
+    stacklevel : int, default=2
+        Of the warning, as for :func:`warnings.warn` from the caller.
+
+    Returns
+    -------
+    str or None
+        ``"no null space left"`` when the warning was raised, else None.
+    """
+    if n_constraints < n_action or null_space_share < NULL_SPACE_SHARE:
+        return None
+    message = (
+        f"S = {n_action} may be too high (no null space left): every direction was "
+        "taken for a constraint, so Ñ(x) = 0 and the model explains all motion as task "
+        f"motion, yet step 1 found null-space motion carrying {null_space_share:.0%} of "
+        "the action energy. Noise varies between demonstrations in every direction, "
+        "as task motion does along constraint rows, and the rule for S then keeps a "
+        "row for each direction. Check the noise level of the data, or give "
+        f"n_constraints (at most {n_action - 1} leaves a null space)."
+    )
+    reason = "no null space left"
+    warnings.warn(IdentifiabilityWarning(message, reason), stacklevel=stacklevel + 1)
+    return reason

@@ -26,20 +26,17 @@ from sklearn.utils.validation import check_is_fitted
 from ._base import ActionEstimator
 from ._closed_form import ClosedFormConstraint
 from ._constraints import ConstraintModel
-from ._noise_check import RICHER_BASIS, warn_if_within_noise, within_noise
+from ._noise_check import smooth_bases, warn_if_no_null_space, warn_if_rows_within_noise
 from ._null_space import NullSpaceComponent, _candidates
 from ._persistence import persist_state, restore_state
 from ._refine import (
     RANK_SHARE,
     REFINABLE_KINDS,
     doubtful_rejection,
-    rbf_smooth_functions,
     refine_rank,
     refine_with_null_space,
-    refinement_smooth_functions,
 )
 from ._step2 import IdentifiabilityWarning
-from ._threads import single_threaded_blas
 from ._validation import (
     check_actions,
     check_choice,
@@ -447,56 +444,13 @@ default="state_dependent"
             self.refine_fit(X, U)
         else:
             self._set_iterations()
-        if constraint.n_constraints is None:  # S was chosen: could its rows be noise?
-            self._check_noise(X, U, null_space_share)
+        if constraint.n_constraints is None:  # S was chosen: is a null space left?
+            reason = warn_if_no_null_space(
+                self.n_constraints_, self.n_action_, null_space_share, stacklevel=2
+            )
+            if reason is not None and self.constraint_.identifiability_ is None:
+                self.constraint_.identifiability_ = reason
         return self
-
-    def _smooth_bases(self, X, U, refine_basis):
-        """The rows a refinement uses and an iterator over smooth functions on them for
-        :func:`~cclearn._noise_check.within_noise`: the fit's own (its refinement's:
-        ``refine_basis`` RBFs, or step 1's), then :data:`RICHER_BASIS` times as many
-        RBFs (at most a quarter of the rows), built only if asked for."""
-        X, U, smooth = refinement_smooth_functions(
-            self.null_space_, X, U, refine_basis, self.linear_features, self.random_state
-        )
-
-        def bases():
-            yield smooth
-            richer = min(RICHER_BASIS * smooth.shape[1], len(X) // 4)
-            if richer > smooth.shape[1]:
-                with single_threaded_blas():
-                    yield rbf_smooth_functions(X, richer, self.linear_features, self.random_state)
-
-        return X, U, bases()
-
-    def _within_noise(self, constraint, X, U) -> bool:
-        """Whether the weakest row of the refined ``constraint`` is within the noise
-        (:func:`~cclearn._noise_check.within_noise`)."""
-        X, U, bases = self._smooth_bases(X, U, self.refine_basis)
-        return within_noise(constraint.predict_constraint(X), U, bases, True) is not None
-
-    def _check_noise(self, X, U, null_space_share: float) -> None:
-        """Warn where the rows kept may be noise (:func:`warn_if_within_noise`), and
-        record the reason on ``constraint_`` unless it already holds one.
-
-        Rows are weighed only where ``refine="rank"`` chose S: that rule keeps a row for
-        its non-smooth motion, which must then stand out of the noise. Ñ u is weighed on
-        the refinement's smooth functions and rows (``refine_basis`` RBFs where given:
-        on a sphere in R^5 step 1's 16 leave null-space motion unexplained that would
-        pass for noise), then on richer ones. Algorithm 1 keeps rows for other reasons
-        too, and its rows are checked for S = Q only (:mod:`cclearn._noise_check`).
-        """
-        if self.n_constraints_ == 0:
-            return
-        bases = None
-        if self.refinement_ is not None and "rank_costs" in self.refinement_:
-            X, U, bases = self._smooth_bases(X, U, self.refine_basis)
-        elif self.n_constraints_ < self.n_action_:  # Algorithm 1's rows: S = Q only
-            return
-        rows = self.constraint_.predict_constraint(X)
-        reason = warn_if_within_noise(rows, U, bases, null_space_share)
-        if reason is not None and self.constraint_.identifiability_ is None:
-            self.constraint_.identifiability_ = reason
 
     def refine_fit(self, X: ArrayLike, U: ArrayLike) -> ProjectionLearner:
         """Refine the fitted constraint with the training data (:mod:`cclearn._refine`).
@@ -585,12 +539,23 @@ default="state_dependent"
         )
         constraint.identifiability_ = step2.identifiability_
         kept = int(constraint.n_constraints_)
+        # the rule kept each row for its non-smooth motion, which must stand out of the
+        # noise; Ñ u is weighed on the refinement's functions (refine_basis RBFs where
+        # given: on a sphere in R^5 step 1's 16 leave null-space motion unexplained that
+        # would pass for noise), then on richer ones (cclearn._noise_check)
+        noisy = None
+        if kept > 0:
+            rows_X, rows_U, bases = smooth_bases(
+                self.null_space_, X, U, self.refine_basis, self.linear_features,
+                self.random_state,
+            )  # fmt: skip
+            rows = constraint.predict_constraint(rows_X)
+            noisy = warn_if_rows_within_noise(rows, rows_U, bases, stacklevel=4)
         doubt = doubtful_rejection(result.rank_costs, result.rank_energies, kept)
         # where step 2 found S unidentifiable, that is the reason to give; with rows kept
-        # within the noise the rejected row was likely noise too, and the fit says so
-        # (_check_noise): in neither case does it say that S may be too low
-        undecided = doubt is not None and constraint.identifiability_ is None
-        if undecided and not self._within_noise(constraint, X, U):
+        # within the noise the rejected row was likely noise too: in neither case does
+        # the fit say that S may be too low
+        if doubt is not None and constraint.identifiability_ is None and noisy is None:
             message = (
                 f"S = {kept} may be too low (rank rule undecided): the refinement rejected "
                 f"row {kept + 1} because only {doubt[0]:.1%} of the motion it took out of u "
@@ -605,6 +570,8 @@ default="state_dependent"
             warnings.warn(IdentifiabilityWarning(message, "rank rule undecided"), stacklevel=4)
             if constraint.identifiability_ is None:
                 constraint.identifiability_ = "rank rule undecided"
+        if noisy is not None and constraint.identifiability_ is None:
+            constraint.identifiability_ = noisy
         self.constraint_ = constraint
         self.n_constraints_ = kept
         return result
