@@ -3,38 +3,48 @@
 Run on demand:  python benchmarks/noise_contrast.py [--seeds 3] [--groups free planes toy arm]
 
 Both rules for S keep a row for the motion it takes out that is not a smooth function of x,
-and noise is such motion, in every direction. ``ProjectionLearner`` therefore compares the
-two rates (:mod:`cclearn._noise_check`): ρ, the non-smooth motion a row takes out over
-that left per free direction (the weakest row where ``refine="rank"`` chose S, the mean
-over the rows where Algorithm 1 did), and warns (``IdentifiabilityWarning``, "rows within
-the noise") where it is below ``NOISE_CONTRAST`` = 2 on the fit's smooth functions and on
-``RICHER_BASIS`` times as many, or ("no null space left") when S = Q. Groups:
+and noise is such motion, in every direction. The fits therefore weigh their rows against
+it (:mod:`cclearn._noise_check`) and warn (``IdentifiabilityWarning``, "rows within the
+noise") where they do not stand out:
+
+* where ``refine="rank"`` chose S: ρ, the non-smooth motion of u its weakest row takes out
+  over that left per free direction, below ``NOISE_CONTRAST`` = 2 on the fit's smooth
+  functions and on ``RICHER_BASIS`` times as many;
+* where Algorithm 1 did (the defaults) or the closed form: the task contrast of the
+  strongest row, the task variation ũ_ts^⊥ along it over that left per free direction
+  (``task_contrasts_`` of the fitted step 2), below 2;
+* ("no null space left") where S = Q.
+
+Groups:
 
 * ``free``: a point moving freely in R^Q (Q = 2, 3, 5; ``make_point_on_surface`` with
   ``n_constraints=0``: u = π, an attractor and a rotation, 30 trajectories of 40 steps;
   true S = 0), with Gaussian noise of standard deviation σ times the RMS action added to
-  every component of u (σ = 0, 0.01, 0.1); the defaults (``refine="auto"``) and
-  ``refine="rank", task_weight="auto"``;
+  every component of u (σ = 0, 0.01, 0.1); the defaults (``refine="auto"``),
+  ``method="closed_form"`` and ``refine="rank", task_weight="auto"``;
 * ``planes``: ``make_point_on_surface`` planes (Q = 3 with S = 1, Q = 5 with S = 2; 30
-  trajectories) with the same noise, ``refine="rank", task_weight="auto"``;
+  trajectories) with the same noise, the same three fittings;
 * ``toy``: the paper's limit-cycle toy (150 points, the protocol of ``cclearn reproduce
   toy``: a constant constraint, 16 basis functions) at the noise levels of ``cclearn
   reproduce sweep-noise`` (noise added to π, its variance that share of u's);
 * ``arm``: the three-link arm (50 trajectories, 100 basis functions, the defaults), each
   constraint;
-* ``algorithm1``: fits whose S Algorithm 1 chose right, to show why its rows are checked
-  for S = Q only: the wiping test's arm (``make_wiping``, 20 × 150 samples, the table's
-  normal a row with b = 0), the toy with 80 points and 6 basis functions, and with 300
-  points and 8 (ρ here is the mean over the rows, on step 1's functions);
+* ``algorithm1``: fits whose S Algorithm 1 chose right, to show why its strongest row is
+  weighed, not its weakest: the wiping test's arm (``make_wiping``, 20 × 150 samples, the
+  table's normal a row with b = 0; kind ``"selection"``, whose rule does not use the task
+  variation, so ρ here is on E, and no check runs), the toy with 80 points and 6 basis
+  functions, and with 300 points and 8 (S right, rows far off);
 * ``lwr`` (not run by default: slow): the 7-joint arm of ``cclearn reproduce lwr``, each
   constraint, fitted as a user would fit cclearn's learn Λ there
   (``ProjectionLearner("selection", refine="rank")`` with the experiment's basis and
   ``task_weight``; training data made as one of its trials makes them, for seeds 0, 1, …).
 
-Prints one row per case and fitting: S per seed, ρ per seed on step 1's smooth functions
-(NaN: S = 0 or S = Q), ρ of each row (:func:`cclearn._noise_check.row_contrasts`) for the
-seed whose weakest row is weakest, and the reasons of the ``IdentifiabilityWarning``
-raised per seed.
+Prints one row per case and fitting: S per seed; per seed, for Algorithm 1's S the task
+contrast of its strongest row, else ρ of the weakest row on step 1's smooth functions
+(NaN: S = 0 or S = Q); ρ of each row (:func:`cclearn._noise_check.row_contrasts`) for the
+seed whose weakest row is weakest; the median NPPE on the training states (against the
+true N and π; NaN where the data have none); and the reasons of the
+``IdentifiabilityWarning`` raised per seed.
 """
 
 from __future__ import annotations
@@ -47,9 +57,11 @@ import numpy as np
 
 from cclearn import IdentifiabilityWarning, ProjectionLearner
 from cclearn._noise_check import noise_contrast, row_contrasts
+from cclearn.metrics import nppe
 from cclearn.systems import make_arm, make_point_on_surface, make_toy
 
 RANK = {"refine": "rank", "task_weight": "auto"}
+FITTINGS = (("defaults", {}), ("closed form", {"method": "closed_form"}), ("refine=rank", RANK))
 NOISE = (0.0, 0.01, 0.1)
 N_BASIS = {2: 16, 3: 16, 5: 24}
 
@@ -63,8 +75,8 @@ def noisy(U, sigma: float, seed: int):
     return U + scale * rng.standard_normal(U.shape)
 
 
-def fit(X, U, **params):
-    """The fitted model, its ρ and the reasons of the warnings it raised."""
+def fit(X, U, truth=None, **params):
+    """The fitted model, its contrasts, its NPPE and the reasons of the warnings it raised."""
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", IdentifiabilityWarning)
         model = ProjectionLearner(**params).fit(X, U)
@@ -72,26 +84,33 @@ def fit(X, U, **params):
         {w.message.reason for w in caught if issubclass(w.category, IdentifiabilityWarning)}
     )
     spectral, k = model.null_space_._smooth_coordinates(X)
-    by_rank = model.refinement_ is not None and "rank_costs" in model.refinement_
     rows = model.constraint_.predict_constraint(X)
-    rho = noise_contrast(rows, U, spectral.left[:, :k], weakest=by_rank)
-    return model, (rho, row_contrasts(rows, U, spectral.left[:, :k])), reasons
+    task = getattr(model.constraint_, "task_contrasts_", None)
+    if task is not None:  # Algorithm 1 chose S: its strongest row, on the task variation
+        rho = float(np.max(task)) if task.size else float("nan")
+    else:
+        rho = noise_contrast(rows, U, spectral.left[:, :k])
+    error = float("nan")
+    if truth is not None:
+        error = nppe(truth.N, model.predict_projection(X), truth.Pi, truth.U)
+    return model, (rho, row_contrasts(rows, U, spectral.left[:, :k])), error, reasons
 
 
 def row(label: str, true_s: int, results, seconds: float) -> None:
-    found = [m.n_constraints_ for m, _, _ in results]
-    rhos = " ".join(f"{rho:.3g}" for _, (rho, _), _ in results)
+    found = [m.n_constraints_ for m, _, _, _ in results]
+    rhos = " ".join(f"{rho:.3g}" for _, (rho, _), _, _ in results)
     weakest = min(
-        (contrasts for _, (_, contrasts), _ in results if contrasts.size),
+        (contrasts for _, (_, contrasts), _, _ in results if contrasts.size),
         key=np.min,
         default=np.zeros(0),
     )
     per_row = " ".join(f"{value:.3g}" for value in weakest) or "-"
-    reasons = " | ".join(", ".join(r) or "-" for _, _, r in results)
+    error = np.median([e for _, _, e, _ in results])
+    reasons = " | ".join(", ".join(r) or "-" for _, _, _, r in results)
     right = sum(s == true_s for s in found)
     print(
-        f"| {label} | {true_s} | {right}/{len(found)} | {found} | {rhos} | {per_row} | {reasons} "
-        f"| {seconds:.1f} |",
+        f"| {label} | {true_s} | {right}/{len(found)} | {found} | {rhos} | {per_row} "
+        f"| {error:.2g} | {reasons} | {seconds:.1f} |",
         flush=True,
     )
 
@@ -108,27 +127,27 @@ def main() -> None:
     args = parser.parse_args()
     seeds = range(args.seeds)
     print(
-        "| case | true S | S right | S per seed | ρ per seed | ρ of each row, fit with the "
-        "weakest row | warnings per seed | s per fit |"
+        "| case | true S | S right | S per seed | contrast per seed | ρ of each row, fit with "
+        "the weakest row | NPPE median | warnings per seed | s per fit |"
     )
-    print("|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|")
 
     def case(label, true_s, make, **params):
         start = time.perf_counter()
         results = []
         for seed in seeds:
-            X, U = make(seed)
-            results.append(fit(X, U, random_state=seed, **params))
+            X, U, truth = make(seed)
+            results.append(fit(X, U, truth, random_state=seed, **params))
         row(label, true_s, results, (time.perf_counter() - start) / len(seeds))
 
     if "free" in args.groups:
-        for name, params in (("defaults", {}), ("refine=rank", RANK)):
+        for name, params in FITTINGS:
             for q in (2, 3, 5):
                 for sigma in NOISE:
 
                     def make(seed, q=q, sigma=sigma):
                         data = make_point_on_surface(30, q, n_constraints=0, random_state=seed)
-                        return data.X, noisy(data.U, sigma, seed)
+                        return data.X, noisy(data.U, sigma, seed), data
 
                     case(
                         f"free, Q = {q}, σ = {sigma}, {name}",
@@ -143,16 +162,17 @@ def main() -> None:
 
                 def make(seed, q=q, s_true=s_true, sigma=sigma):
                     data = make_point_on_surface(30, q, n_constraints=s_true, random_state=seed)
-                    return data.X, noisy(data.U, sigma, seed)
+                    return data.X, noisy(data.U, sigma, seed), data
 
-                label = f"planes, Q = {q}, σ = {sigma}, refine=rank"
-                case(label, s_true, make, n_basis=N_BASIS[q], **RANK)
+                for name, params in FITTINGS:
+                    label = f"planes, Q = {q}, σ = {sigma}, {name}"
+                    case(label, s_true, make, n_basis=N_BASIS[q], **params)
     if "toy" in args.groups:
         for level in (0.0, 0.01, 0.02, 0.05, 0.1):
 
             def make(seed, level=level):
                 data = make_toy(150, "limit_cycle", noise=level, random_state=seed)
-                return data.X, data.U
+                return data.X, data.U, data
 
             case(f"toy, noise {level}", 1, make, kind="state_independent", n_basis=16)
     if "arm" in args.groups:
@@ -160,7 +180,7 @@ def main() -> None:
 
             def make(seed, constraint=constraint):
                 data = make_arm(constraint, n_trajectories=50, random_state=seed)
-                return data.X, data.U
+                return data.X, data.U, data
 
             case(f"arm, {constraint}", 2, make, n_basis=100)
     if "algorithm1" in args.groups:
@@ -171,7 +191,7 @@ def main() -> None:
 
         def wiping(seed):
             data = make_wiping(Table(20.0, 0.0, -0.04), 20, 150, arm=arm, random_state=3 + seed)
-            return data.X, data.U
+            return data.X, data.U, data
 
         selection = {"jacobian": arm.chain.jacobian_function(), "refine": False}
         case("wiping arm, Algorithm 1", 3, wiping, kind="selection", null_space=_step1(50),
@@ -180,7 +200,7 @@ def main() -> None:
 
             def toy(seed, n=n):
                 data = make_toy(n, "limit_cycle", random_state=seed)
-                return data.X, data.U
+                return data.X, data.U, data
 
             case(f"toy, {n} points, {n_basis} functions", 1, toy, n_basis=n_basis, n_restarts=1)
     if "lwr" in args.groups:
@@ -195,7 +215,7 @@ def main() -> None:
             def make(seed, constraint=constraint):
                 train_seed = split_seed(seed, 3)[0]  # the trial's training data
                 data = make_seven_dof(constraint, 50, random_state=train_seed, arm=chain)
-                return data.X, data.U
+                return data.X, data.U, data
 
             true_s = len(make_seven_dof(constraint, 1, n_steps=2, arm=chain).A[0])
             case(

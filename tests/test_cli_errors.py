@@ -23,7 +23,7 @@ import cclearn
 from cclearn.systems import make_toy
 
 HEADER = ["x0", "x1", "u0", "u1"]
-FIT = ("--states", "x0,x1", "--actions", "u0,u1", "--n-basis", "8")
+FIT = ("--states", "x0,x1", "--actions", "u0,u1", "--n-basis", "16")
 
 
 @pytest.fixture(scope="module")
@@ -381,7 +381,7 @@ def test_quiet_silences_the_deprecation_note(tmp_path):
 
 def test_the_library_stays_silent(capfd):
     data = make_toy(300, random_state=0)
-    cclearn.ProjectionLearner(n_basis=8, random_state=0).fit(data.X, data.U)
+    cclearn.ProjectionLearner(n_basis=16, random_state=0).fit(data.X, data.U)
     out, err = capfd.readouterr()
     assert out == "" and err == ""
 

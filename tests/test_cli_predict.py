@@ -67,7 +67,7 @@ def toy(tmp_path_factory):
     write_csv(path, HEADER, [ids, times, data.X, data.U])
     model_path = folder / "model.npz"
     result = invoke(
-        "fit", path, "--states", "x,y", "--actions", "vx,vy", "--n-basis", 8, "--out", model_path
+        "fit", path, "--states", "x,y", "--actions", "vx,vy", "--n-basis", 16, "--out", model_path
     )
     assert result.exit_code == 0, result.output
     model = cclearn.load(model_path)
@@ -81,7 +81,7 @@ def test_fit_saves_the_column_names(toy):
     assert model.action_names_.tolist() == ["vx", "vy"]
     # the same fit as on plain arrays
     X, U = toy["data"].X, toy["data"].U
-    plain = cclearn.ProjectionLearner(n_basis=8, random_state=0).fit(X, U)
+    plain = cclearn.ProjectionLearner(n_basis=16, random_state=0).fit(X, U)
     assert_array_equal(model.predict_projection(X), plain.predict_projection(X))
 
 

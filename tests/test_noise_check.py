@@ -6,13 +6,17 @@ import warnings
 import numpy as np
 import pytest
 
-from cclearn import IdentifiabilityWarning, ProjectionLearner
+import cclearn
+from cclearn import ConstraintModel, IdentifiabilityWarning, ProjectionLearner
 from cclearn._noise_check import (
     NOISE_CONTRAST,
     noise_contrast,
+    rejected_row_contrast,
     row_contrasts,
+    task_contrasts,
     warn_if_no_null_space,
     warn_if_rows_within_noise,
+    warn_if_task_variation_within_noise,
     within_noise,
 )
 from cclearn._refine import non_smooth_energy
@@ -171,3 +175,132 @@ def test_no_check_when_s_is_given():
         warnings.simplefilter("error", IdentifiabilityWarning)
         model = ProjectionLearner(n_constraints=2, random_state=1).fit(X, U)
     assert model.constraint_.identifiability_ is None
+
+
+# ----------------------------------------------------------- Algorithm 1's rows
+
+
+@pytest.mark.parametrize("seed", range(3))
+@pytest.mark.parametrize("ratio", [0.0, 1.0, 2.0])
+def test_the_task_contrast_is_one_plus_the_task_to_noise_ratio(seed, ratio):
+    """On a task variation of τ² along the row and σ² in every direction, the row's
+    task contrast is about 1 + τ²/σ²; what counts is the span of the rows, in order."""
+    rng = np.random.default_rng(seed)
+    n, sigma = 20_000, 0.1
+    variation = sigma * rng.standard_normal((n, 3))
+    variation[:, 2] += ratio * sigma * rng.standard_normal(n)
+    rows = np.broadcast_to(np.array([[0.0, 0.0, 1.0]]), (n, 1, 3))
+    contrasts = task_contrasts(rows, variation)
+    np.testing.assert_allclose(contrasts, [1.0 + ratio**2], rtol=0.05)
+    both = np.broadcast_to(np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0]]), (n, 2, 3))
+    mixed = np.stack([3.0 * both[:, 0], both[:, 1] - both[:, 0]], axis=1)
+    np.testing.assert_allclose(task_contrasts(mixed, variation), task_contrasts(both, variation))
+    np.testing.assert_allclose(task_contrasts(both, variation), [1 + ratio**2, 1], rtol=0.05)
+    assert task_contrasts(np.zeros((n, 0, 3)), variation).size == 0
+    assert task_contrasts(np.broadcast_to(np.eye(3), (n, 3, 3)), variation).size == 0
+
+
+def test_algorithm_1_rows_within_the_noise_warn_on_the_strongest():
+    """Algorithm 1 keeps rows that carry nothing (b = 0 along them) beside true ones:
+    only a fit none of whose rows stands out of the noise is flagged."""
+    with pytest.warns(IdentifiabilityWarning, match=r"S = 2 may be too high.*1\.5 times"):
+        reason = warn_if_task_variation_within_noise(np.array([1.5, 0.9]))
+    assert reason == "rows within the noise"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", IdentifiabilityWarning)
+        assert warn_if_task_variation_within_noise(np.array([0.8, 40.0])) is None
+        assert warn_if_task_variation_within_noise(np.zeros(0)) is None
+        assert warn_if_task_variation_within_noise(np.array([np.inf])) is None
+
+
+@pytest.mark.parametrize("n_action, seed", [(2, 0), (3, 1), (3, 2)])
+def test_the_defaults_on_noisy_free_motion_say_their_rows_may_be_noise(n_action, seed):
+    """Algorithm 1 (the default) takes noise for task motion here (S = 1 or 2; the truth
+    is 0) and said nothing before; the choice of S is not changed, only flagged."""
+    X, U = _noisy_free_motion(n_action, seed)
+    with pytest.warns(IdentifiabilityWarning, match="rows within the noise") as caught:
+        model = ProjectionLearner(n_basis=16, random_state=seed).fit(X, U)
+    assert model.n_constraints_ >= 1
+    assert model.constraint_.identifiability_ == "rows within the noise"
+    assert [w.message.reason for w in caught] == ["rows within the noise"]
+    contrasts = model.constraint_.task_contrasts_
+    assert contrasts.shape == (model.n_constraints_,)
+    assert np.max(contrasts) < NOISE_CONTRAST
+
+
+def test_algorithm_1_rows_of_task_motion_do_not_warn():
+    """Planes in R^3 (S = 1), noise-free and with noise of 1 % of the RMS action: the row
+    carries hundreds of times the variation left per free direction."""
+    for sigma in (0.0, 0.01):
+        data = make_point_on_surface(30, 3, n_constraints=1, random_state=1)
+        rng = np.random.default_rng([1, 1])
+        U = data.U + sigma * np.sqrt(np.mean(np.sum(data.U**2, axis=1))) * (
+            rng.standard_normal(data.U.shape)
+        )
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", IdentifiabilityWarning)
+            model = ProjectionLearner(n_basis=16, random_state=1).fit(data.X, U)
+        assert model.n_constraints_ == 1
+        assert model.constraint_.identifiability_ is None
+        assert model.constraint_.task_contrasts_[0] > 100
+
+
+def test_task_contrasts_are_none_where_algorithm_1_did_not_choose_s():
+    data = make_toy(150, "limit_cycle", random_state=0)
+    model = ProjectionLearner("state_independent", n_constraints=1, random_state=0)
+    assert model.fit(data.X, data.U).constraint_.task_contrasts_ is None
+    step2 = ConstraintModel("state_independent", random_state=0).fit(data.X, data.U_ns)
+    assert step2.task_contrasts_ is None  # no task part given: the one-term rule
+
+
+def test_task_contrasts_survive_saving(tmp_path):
+    data = make_toy(150, "limit_cycle", random_state=0)
+    model = ProjectionLearner("state_independent", random_state=0).fit(data.X, data.U)
+    model.save(tmp_path / "m.npz")
+    again = cclearn.load(tmp_path / "m.npz")
+    np.testing.assert_array_equal(
+        again.constraint_.task_contrasts_, model.constraint_.task_contrasts_
+    )
+
+
+def test_the_rejected_row_is_weighed_from_the_rules_trace():
+    # E(0) = 1, one row took out 0.5 and left 0.5 over one free direction: as noise does
+    assert rejected_row_contrast([1.0, 0.5], 0, 2) == pytest.approx(1.0)
+    # a row that took out 0.9 and left 0.1 over 4 free directions: 36 times
+    assert rejected_row_contrast([1.0, 0.1], 0, 5) == pytest.approx(36.0)
+    assert rejected_row_contrast([1.0, 0.4, 0.2], 1, 4) == pytest.approx(2.0)
+    assert np.isnan(rejected_row_contrast([1.0, 0.4], 1, 3))  # no row was rejected
+    assert rejected_row_contrast([1.0, 0.4, 0.0], 1, 3) == np.inf
+    assert rejected_row_contrast([1.0, 0.4], 0, 1) == np.inf  # no free direction left
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_a_rank_fit_on_noisy_free_motion_in_the_plane_is_silent_and_right(seed):
+    """refine="rank" gets S = 0 right here. It used to say that S may be too low (the
+    rejected row took out half the non-smooth motion, as noise in one of two directions
+    does), and step 2's own check of its S = 1 is dropped: the refinement chose S."""
+    X, U = _noisy_free_motion(2, seed)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", IdentifiabilityWarning)
+        model = ProjectionLearner(refine="rank", task_weight="auto", random_state=seed)
+        model.fit(X, U)
+    assert model.n_constraints_ == 0
+    assert model.constraint_.identifiability_ is None
+    assert model.constraint_.task_contrasts_ is None  # the refinement chose S
+
+
+@pytest.mark.parametrize("n_action", [2, 3])
+def test_the_closed_form_on_noisy_free_motion_says_its_rows_may_be_noise(n_action):
+    """Its rule keeps Q − 1 rows of noise here (the truth is S = 0)."""
+    X, U = _noisy_free_motion(n_action, 0)
+    model = ProjectionLearner(n_basis=16, method="closed_form", random_state=0)
+    with pytest.warns(IdentifiabilityWarning, match="rows within the noise"):
+        model.fit(X, U)
+    assert model.n_constraints_ == n_action - 1
+    assert model.constraint_.identifiability_ == "rows within the noise"
+    assert np.max(model.constraint_.task_contrasts_) < NOISE_CONTRAST
+    data = make_point_on_surface(30, 3, n_constraints=1, random_state=2)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", IdentifiabilityWarning)
+        model.fit(data.X, data.U)
+    assert np.max(model.constraint_.task_contrasts_) > 100  # a plane's row (S = 1)

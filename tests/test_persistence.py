@@ -18,7 +18,7 @@ def toy():
 
 @pytest.fixture(scope="module")
 def fitted(toy):
-    return ProjectionLearner("state_dependent", n_basis=8, random_state=0).fit(toy.X, toy.U)
+    return ProjectionLearner("state_dependent", n_basis=16, random_state=0).fit(toy.X, toy.U)
 
 
 def test_round_trip_is_bit_identical(tmp_path, toy, fitted):

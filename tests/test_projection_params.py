@@ -10,7 +10,7 @@ import cclearn
 from cclearn import ClosedFormConstraint, ConstraintModel, NullSpaceComponent, ProjectionLearner
 from cclearn.systems import ThreeLinkArm, make_arm, make_toy
 
-SMALL = dict(n_basis=6, n_restarts=1)
+SMALL = dict(n_basis=16, n_restarts=1)
 
 
 @pytest.fixture(scope="module")
@@ -73,7 +73,7 @@ def test_given_default_steps_fit_exactly_as_the_documented_arguments(toy):
         documented = ProjectionLearner(kind, **SMALL, random_state=0).fit(toy.X, toy.U)
         given = ProjectionLearner(
             null_space=NullSpaceComponent(**SMALL),
-            constraint=ConstraintModel(kind, n_basis=6),
+            constraint=ConstraintModel(kind, n_basis=16),
             random_state=0,
         ).fit(toy.X, toy.U)
         assert given.n_constraints_ == documented.n_constraints_
@@ -84,7 +84,7 @@ def test_given_default_steps_fit_exactly_as_the_documented_arguments(toy):
 
 def test_given_closed_form_step_chooses_the_method(toy):
     documented = ProjectionLearner(**SMALL, method="closed_form", random_state=0)
-    given = ProjectionLearner(**SMALL, constraint=ClosedFormConstraint(n_basis=6), random_state=0)
+    given = ProjectionLearner(**SMALL, constraint=ClosedFormConstraint(n_basis=16), random_state=0)
     documented.fit(toy.X, toy.U)
     given.fit(toy.X, toy.U)
     assert isinstance(given.constraint_, ClosedFormConstraint)
@@ -170,6 +170,8 @@ def test_an_argument_and_a_given_step_setting_the_same_thing_is_refused(toy, arg
         ProjectionLearner(**arguments).fit(toy.X, toy.U)
 
 
+# four iterations of step 1 leave rows far from the constraint, which the fit says
+@pytest.mark.filterwarnings("ignore:.*rows within the noise:cclearn.IdentifiabilityWarning")
 def test_save_and_load_keep_the_nested_configuration(tmp_path, toy):
     model = _nested(max_iter=4, first_rcond=1e-2).fit(toy.X, toy.U)
     model.save(tmp_path / "nested.npz")

@@ -90,6 +90,7 @@ from sklearn.utils.validation import check_is_fitted
 from ._base import ActionEstimator
 from ._directions import orthonormal_rows
 from ._kinds import ConstraintKind, make_kind
+from ._noise_check import task_contrasts, warn_if_task_variation_within_noise
 from ._step2 import (
     KINDS,
     ConstraintPredictions,
@@ -171,6 +172,14 @@ class ClosedFormConstraint(ConstraintPredictions, ActionEstimator):
         Σ‖ũ_ns‖² + Σ‖ũ_ts‖².
     rank_rule_ : str
         The rule that chose S, in words.
+    identifiability_ : str or None
+        The reason of an :class:`~cclearn.IdentifiabilityWarning` raised by the fit
+        (``"no task part"``, ``"task part fixed by the state"`` or ``"rows within the
+        noise"``; as for :class:`~cclearn.ConstraintModel`), else None.
+    task_contrasts_ : ndarray of shape (S,) or None
+        Where the fit chose S under the task-variation rule: each kept row's task
+        variation over that left per free direction of Ñ (about 1 for a row of noise;
+        empty for S = 0 or S = Q; :func:`cclearn._noise_check.task_contrasts`), else None.
     n_iter_ : int
         Always 0: the fit is a direct (closed-form) solve.
     stop_reason_ : str
@@ -285,10 +294,18 @@ class ClosedFormConstraint(ConstraintPredictions, ActionEstimator):
             kind, trace, variation, energy_ns, energy_ts
         )
         self.identifiability_ = None
+        self.task_contrasts_ = None
         if self.n_constraints is None and U_ts is not None and kind.splits_task_part:
             self.identifiability_ = warn_if_unidentifiable(
                 U_ns + U_ts, scale, rows[:, 0] if rows.shape[1] else None, float(self.tol)
             )
+            # the rows kept for their task variation: does any stand out of the noise
+            # (cclearn._noise_check), as for ConstraintModel
+            self.task_contrasts_ = task_contrasts(rows[:, :n_constraints], variation)
+            if self.identifiability_ is None:
+                self.identifiability_ = warn_if_task_variation_within_noise(
+                    self.task_contrasts_, stacklevel=2
+                )
         self.n_constraints_ = n_constraints
         selection = orthonormal_rows(components[:n_constraints, 0, :])
         for name, value in kind.fitted_attributes(selection).items():
@@ -411,6 +428,8 @@ class ClosedFormConstraint(ConstraintPredictions, ActionEstimator):
             arrays[prefix + "rank_trace/" + name] = values
         if self.kind == "selection":
             arrays[prefix + "selection"] = self.selection_
+        if self.task_contrasts_ is not None:
+            arrays[prefix + "task_contrasts"] = self.task_contrasts_
         return {
             "basis": basis_state(self.basis_, prefix + "basis/", arrays),
             "scalars": {
@@ -439,6 +458,8 @@ class ClosedFormConstraint(ConstraintPredictions, ActionEstimator):
         }
         if self.kind == "selection":
             self.selection_ = arrays[prefix + "selection"]
+        # absent from files of versions before it, and where the fit did not weigh rows
+        self.task_contrasts_ = arrays.get(prefix + "task_contrasts")
         self.basis_ = basis_from_state(meta.get("basis"), prefix + "basis/", arrays)
 
 

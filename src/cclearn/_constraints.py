@@ -48,6 +48,7 @@ from sklearn.utils.validation import check_is_fitted
 
 from ._base import ActionEstimator
 from ._kinds import ConstraintKind, Design, make_kind
+from ._noise_check import task_contrasts, warn_if_task_variation_within_noise
 from ._objectives import OBJECTIVES, objective_terms, vector_residuals
 from ._optimize import (
     LMResult,
@@ -307,11 +308,17 @@ default="state_dependent"
         The rule that chose S, in words.
     identifiability_ : str or None
         The reason of an :class:`~cclearn.IdentifiabilityWarning` raised by the fit
-        (``"no task part"`` or ``"task part fixed by the state"``; on a constraint that
+        (``"no task part"``, ``"task part fixed by the state"`` or ``"rows within the
+        noise"``: no row carries twice the task variation left per free direction,
+        :mod:`cclearn._noise_check`; on a constraint that
         ``ProjectionLearner(refine="rank")`` chose S for, also ``"rank rule
         undecided"`` or ``"rows within the noise"``; on any constraint a
         ``ProjectionLearner`` chose S for, also ``"no null space left"``:
         :mod:`cclearn._noise_check`), else None. The first reason raised is recorded.
+    task_contrasts_ : ndarray of shape (S,) or None
+        Where Algorithm 1 chose S under the task-variation rule: each kept row's task
+        variation over that left per free direction of Ñ (about 1 for a row of noise;
+        empty for S = 0 or S = Q; :func:`cclearn._noise_check.task_contrasts`), else None.
     n_iter_ : int
         Levenberg–Marquardt iterations run in the whole fit (every start and vector).
     stop_reason_ : str
@@ -434,11 +441,22 @@ default="state_dependent"
         self.rank_scale_ = unit
         self.rank_rule_ = rule.describe()
         self.identifiability_ = None
+        self.task_contrasts_ = None
         if self.n_constraints is None and strict:
             first_row = tried[0].alpha if tried else None
             self.identifiability_ = warn_if_unidentifiable(
                 U_ns + U_ts, float(np.sum(variation**2)), first_row, float(self.tol)
             )
+            # eq. (9) kept each row for its task variation: does any stand out of the
+            # noise, which varies in every direction alike (cclearn._noise_check)
+            self.task_contrasts_ = np.zeros(0)
+            if kept:
+                rows = np.stack([vector.alpha for vector in kept], axis=1)
+                self.task_contrasts_ = task_contrasts(rows, variation)
+            if self.identifiability_ is None:
+                self.identifiability_ = warn_if_task_variation_within_noise(
+                    self.task_contrasts_, stacklevel=2
+                )
         self.n_iter_ = sum(vector.n_iter for vector in tried)
         self.stop_reason_ = summarise_reasons([v.reason for v in tried if v.reason is not None])
         self.n_features_in_ = X.shape[1]
@@ -536,6 +554,8 @@ default="state_dependent"
             arrays[prefix + "selection"] = self.selection_
         for name, values in self.rank_trace_.items():
             arrays[prefix + "rank_trace/" + name] = values
+        if self.task_contrasts_ is not None:
+            arrays[prefix + "task_contrasts"] = self.task_contrasts_
         return {
             "basis": basis_state(self.basis_, prefix + "basis/", arrays),
             "scalars": {
@@ -562,4 +582,6 @@ default="state_dependent"
         self.rank_trace_ = {
             name: arrays[prefix + "rank_trace/" + name] for name in ("ns", "ts", "combined")
         }
+        # absent from files of versions before it, and where the fit did not weigh rows
+        self.task_contrasts_ = arrays.get(prefix + "task_contrasts")
         self.basis_ = basis_from_state(meta["basis"], prefix + "basis/", arrays)

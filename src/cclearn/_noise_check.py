@@ -9,6 +9,8 @@ u_n                 ``U[n]``                           actions
 β(x)                ``smooth`` (orthonormal columns)   step 1's smooth functions of x
 E(v)                ``non_smooth_energy``              Σ‖v − Π_β v‖², the motion of v that
                                                        is not a smooth function of x
+ũ_ts^⊥              ``variation``                      Algorithm 1's task variation: ũ_ts
+                                                       less its smooth part
 S, Q                ``n_constraints``, ``n_action``
 
 Both rules for S (eq. (9) in Algorithm 1, and the refinement's with ``refine="rank"``)
@@ -31,15 +33,29 @@ as many functions, which explain such motion and cannot explain noise
 ``ProjectionLearner`` weighs the rows this way where ``refine="rank"`` chose S: that rule
 keeps a row only for its non-smooth motion, which must then stand out of the noise. A row
 below the threshold on both bases raises an :class:`~cclearn.IdentifiabilityWarning`
-(reason ``"rows within the noise"``). Algorithm 1 is not weighed so: it also keeps rows
-that carry no motion at all (b = 0 along them, as the table's normal in the wiping
-experiment, ρ 0.84), and its single rows are not fitted to the non-smooth motion (the
-toy's row with 6 or 8 functions scores 1.2 and 2.0 at worst over 3 seeds, S right; both
-from ``benchmarks/noise_contrast.py --groups algorithm1``). Every fit that chose S is
-checked for S = Q: a fit that took every direction for a constraint leaves no null space
-(Ñ = 0), and when step 1 found null-space motion carrying at least
-:data:`NULL_SPACE_SHARE` of the action energy it contradicts it (reason ``"no null space
-left"``). The choice of S is not changed: the warning says S may be too high, and why.
+(reason ``"rows within the noise"``). The row that rule rejected is weighed too, from the
+rule's own E: a rejected row within the noise is no sign that S is too low.
+
+Algorithm 1 (``ConstraintModel``, where it chose S under the task-variation rule) keeps a
+row for the task variation v = ũ_ts^⊥ it carries (eq. (9) on v, see
+:mod:`cclearn._constraints`), and its rows are weighed on that: row k's *task contrast*
+is Σ_n (f_k · v_n)², the variation along the k-th direction of the rows' span, over
+Σ_n ‖Ñ v_n‖² / (Q − S), that left per free direction (:func:`task_contrasts`). Noise
+varies in every direction alike, so rows of noise score about 1. There the *strongest* row
+is weighed, not the weakest: Algorithm 1 also keeps rows along which nothing moves (b = 0,
+as the table's normal in the wiping experiment, weakest E contrast 0.84 with S right), but
+a fit whose every row is within the noise found no task motion at all. Below
+:data:`NOISE_CONTRAST`, S may be too high (noisy free motion: S = 1 to 4 where S = 0,
+strongest contrasts 0.82 to 1.42), or the rows are far from the constraint, which leaves
+its task motion in the free directions (the toy with 6 or 8 basis functions, S right:
+NPPE medians 1.7 and 0.43; ``benchmarks/noise_contrast.py --groups free algorithm1``).
+:class:`~cclearn.ClosedFormConstraint` weighs its rows the same way.
+
+Every fit that chose S is checked for S = Q: a fit that took every direction for a
+constraint leaves no null space (Ñ = 0), and when step 1 found null-space motion carrying
+at least :data:`NULL_SPACE_SHARE` of the action energy it contradicts it (reason ``"no
+null space left"``). The choice of S is not changed: the warnings say S may be too high,
+and why.
 """
 
 from __future__ import annotations
@@ -59,8 +75,11 @@ __all__ = [
     "NULL_SPACE_SHARE",
     "RICHER_BASIS",
     "noise_contrast",
+    "rejected_row_contrast",
     "row_contrasts",
     "smooth_bases",
+    "task_contrasts",
+    "warn_if_task_variation_within_noise",
     "warn_if_no_null_space",
     "warn_if_rows_within_noise",
     "within_noise",
@@ -120,6 +139,74 @@ def row_contrasts(
     return falls / per_free
 
 
+def task_contrasts(
+    rows: NDArray[np.float64], variation: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """Each row's task contrast on Algorithm 1's task variation (the module notes).
+
+    Parameters
+    ----------
+    rows : ndarray of shape (n_samples, S, Q)
+        The constraint rows Ã(x_n), in their order (any basis of each leading span).
+    variation : ndarray of shape (n_samples, Q)
+        v = ũ_ts^⊥, the task motion that varies between demonstrations through the same
+        states (:func:`~cclearn._step2.varying_task_part`).
+
+    Returns
+    -------
+    ndarray of shape (S,)
+        Σ_n (f_k · v_n)² over Σ_n ‖Ñ v_n‖² / (Q − S), f_k the k-th direction of the rows'
+        span after the rows before it; empty for S = 0 or S = Q, inf where Ñ v = 0.
+    """
+    n_rows, n_action = rows.shape[1:]
+    if not 0 < n_rows < n_action:
+        return np.zeros(0)
+    frame, _ = np.linalg.qr(np.swapaxes(rows, 1, 2))  # (n, Q, S)
+    along = np.sum(np.einsum("nqs,nq->ns", frame, variation) ** 2, axis=0)
+    left = max(float(np.sum(variation**2)) - float(np.sum(along)), 0.0)
+    per_free = left / (n_action - n_rows)
+    if per_free <= 0:
+        return np.full(n_rows, np.inf)
+    return along / per_free
+
+
+def warn_if_task_variation_within_noise(
+    contrasts: NDArray[np.float64], stacklevel: int = 2
+) -> str | None:
+    """Warn (:class:`~cclearn.IdentifiabilityWarning`) when no row that Algorithm 1 kept
+    carries :data:`NOISE_CONTRAST` times the task variation left per free direction
+    (the module notes).
+
+    Parameters
+    ----------
+    contrasts : ndarray of shape (S,)
+        The kept rows' :func:`task_contrasts` (empty: nothing to weigh).
+    stacklevel : int, default=2
+        Of the warning, as for :func:`warnings.warn` from the caller.
+
+    Returns
+    -------
+    str or None
+        ``"rows within the noise"`` when the warning was raised, else None.
+    """
+    if not contrasts.size or not np.max(contrasts) < NOISE_CONTRAST:
+        return None
+    message = (
+        f"S = {contrasts.size} may be too high, or the rows far from the constraint (rows "
+        "within the noise): no constraint row carries more than "
+        f"{np.max(contrasts):.2g} times the task variation left per free direction of "
+        "Ñ(x) (the motion of ũ_ts that differs between demonstrations through the same "
+        f"states; a row must show {NOISE_CONTRAST:g} times). Noise differs between "
+        "demonstrations in every direction alike, as task motion does along constraint "
+        "rows only, so rows of noise look like constraints to eq. (9); and rows far from "
+        "the constraint leave its task motion in the free directions. Check the noise "
+        "level of the data, try more basis functions for step 1, or give n_constraints."
+    )
+    reason = "rows within the noise"
+    warnings.warn(IdentifiabilityWarning(message, reason), stacklevel=stacklevel + 1)
+    return reason
+
+
 def noise_contrast(
     rows: NDArray[np.float64],
     U: NDArray[np.float64],
@@ -144,6 +231,33 @@ def noise_contrast(
     if not contrasts.size:
         return float("nan")
     return float(np.min(contrasts) if weakest else np.mean(contrasts))
+
+
+def rejected_row_contrast(rank_costs, n_kept: int, n_action: int) -> float:
+    """ρ of the row the refinement's rule for S rejected after keeping ``n_kept``, from
+    the rule's own trace: (E(S) − E(S + 1)) / (E(S + 1) / (Q − S − 1)), S = ``n_kept``.
+
+    Parameters
+    ----------
+    rank_costs : sequence of float
+        E(0), E(1), … of the rows tried (a refinement's ``rank_costs``).
+    n_kept, n_action : int
+        S, and Q.
+
+    Returns
+    -------
+    float
+        NaN if no row was rejected; inf where the rejected row left no free direction or
+        no non-smooth motion.
+    """
+    costs = np.asarray(rank_costs, dtype=float)
+    if len(costs) <= n_kept + 1:
+        return float("nan")
+    left = costs[n_kept + 1]
+    free = n_action - n_kept - 1
+    if free <= 0 or left <= 0:
+        return float("inf")
+    return float((costs[n_kept] - left) / (left / free))
 
 
 def smooth_bases(null_space, X, U, refine_basis, linear_features, random_state):

@@ -26,7 +26,13 @@ from sklearn.utils.validation import check_is_fitted
 from ._base import ActionEstimator
 from ._closed_form import ClosedFormConstraint
 from ._constraints import ConstraintModel
-from ._noise_check import smooth_bases, warn_if_no_null_space, warn_if_rows_within_noise
+from ._noise_check import (
+    NOISE_CONTRAST,
+    rejected_row_contrast,
+    smooth_bases,
+    warn_if_no_null_space,
+    warn_if_rows_within_noise,
+)
 from ._null_space import NullSpaceComponent, _candidates
 from ._persistence import persist_state, restore_state
 from ._refine import (
@@ -432,7 +438,10 @@ default="state_dependent"
         U_ts, U_ns = null_space.decompose(X, U)
         null_space_share = float(np.sum(U_ns**2)) / max(float(np.sum(U**2)), 1e-300)
         _log.info("step 2: constraint (%s, %s)", constraint.kind, _method_of(constraint))
-        constraint.fit(X, U_ns, U_ts)
+        if chooses_rank:  # the refinement chooses S and weighs its own rows
+            _fit_without_noise_warning(constraint, X, U_ns, U_ts)
+        else:
+            constraint.fit(X, U_ns, U_ts)
         self.null_space_ = null_space
         self.constraint_ = constraint
         self._copy_names(null_space, constraint)
@@ -553,8 +562,13 @@ default="state_dependent"
             noisy = warn_if_rows_within_noise(rows, rows_U, bases, stacklevel=4)
         doubt = doubtful_rejection(result.rank_costs, result.rank_energies, kept)
         # where step 2 found S unidentifiable, that is the reason to give; with rows kept
-        # within the noise the rejected row was likely noise too: in neither case does
-        # the fit say that S may be too low
+        # within the noise the rejected row was likely noise too; and a rejected row that
+        # took out no more non-smooth motion than noise does (its own ρ, from the rule's
+        # E) is no sign of a missing one: in none of these does the fit say that S may
+        # be too low
+        rejected = rejected_row_contrast(result.rank_costs, kept, int(step2.n_action_))
+        if rejected < NOISE_CONTRAST:
+            doubt = None
         if doubt is not None and constraint.identifiability_ is None and noisy is None:
             message = (
                 f"S = {kept} may be too low (rank rule undecided): the refinement rejected "
@@ -643,6 +657,22 @@ default="state_dependent"
             meta["constraint"], prefix + "constraint/", arrays, jacobian
         )
         self._set_iterations()
+
+
+def _fit_without_noise_warning(constraint, X, U_ns, U_ts) -> None:
+    """Step 2 for ``refine="rank"``: Algorithm 1's check of its rows against the noise
+    is about an S the refinement then replaces, so its warning is dropped (the
+    refinement weighs its own rows); every other warning passes on as raised."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", IdentifiabilityWarning)
+        constraint.fit(X, U_ns, U_ts)
+    if constraint.identifiability_ == "rows within the noise":
+        constraint.identifiability_ = None
+    for warning in caught:
+        if getattr(warning.message, "reason", None) == "rows within the noise":
+            continue
+        warnings.warn_explicit(warning.message, warning.category, warning.filename,
+                               warning.lineno)  # fmt: skip
 
 
 def _method_of(constraint: ActionEstimator) -> str:

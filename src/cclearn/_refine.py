@@ -594,6 +594,8 @@ def first_rows(constraint, n_rows: int):
     part.n_constraints_ = n_rows
     if constraint.kind == "selection":
         part.selection_ = constraint.selection_[:n_rows].copy()
+    # Algorithm 1 did not choose this S: its rows' task contrasts are not this fit's
+    part.task_contrasts_ = None
     return part
 
 
