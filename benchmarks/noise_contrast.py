@@ -24,6 +24,8 @@ Groups:
   ``method="closed_form"`` and ``refine="rank", task_weight="auto"``;
 * ``planes``: ``make_point_on_surface`` planes (Q = 3 with S = 1, Q = 5 with S = 2; 30
   trajectories) with the same noise, the same three fittings;
+* ``sphere``: a point on the unit sphere in R^3 (30 trajectories, noise-free), the
+  defaults, whose rows are far from the sphere's normal (the limitations guide);
 * ``toy``: the paper's limit-cycle toy (150 points, the protocol of ``cclearn reproduce
   toy``: a constant constraint, 16 basis functions) at the noise levels of ``cclearn
   reproduce sweep-noise`` (noise added to π, its variance that share of u's);
@@ -122,7 +124,7 @@ def main() -> None:
         "--groups",
         nargs="+",
         default=["free", "planes", "toy", "arm"],
-        choices=["free", "planes", "toy", "arm", "algorithm1", "lwr"],
+        choices=["free", "planes", "sphere", "toy", "arm", "algorithm1", "lwr"],
     )
     args = parser.parse_args()
     seeds = range(args.seeds)
@@ -167,6 +169,13 @@ def main() -> None:
                 for name, params in FITTINGS:
                     label = f"planes, Q = {q}, σ = {sigma}, {name}"
                     case(label, s_true, make, n_basis=N_BASIS[q], **params)
+    if "sphere" in args.groups:
+
+        def make(seed):
+            data = make_point_on_surface(30, 3, "sphere", random_state=seed)
+            return data.X, data.U, data
+
+        case("sphere, Q = 3, defaults", 1, make, n_basis=16)
     if "toy" in args.groups:
         for level in (0.0, 0.01, 0.02, 0.05, 0.1):
 
