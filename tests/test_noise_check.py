@@ -145,6 +145,7 @@ def test_a_rank_fit_on_noisy_free_motion_says_its_row_may_be_noise():
     assert model.n_constraints_ == 1  # the choice of S is not changed, only flagged
     assert model.constraint_.identifiability_ == "rows within the noise"
     assert [w.message.reason for w in caught] == ["rows within the noise"]
+    assert caught[0].filename == __file__  # the warning points at the caller's line
 
 
 def test_an_unidentifiable_rank_fit_gives_that_reason_alone():
@@ -167,6 +168,7 @@ def test_every_direction_a_constraint_says_no_null_space_is_left():
     assert model.n_constraints_ == 2
     assert model.constraint_.identifiability_ == "no null space left"
     assert caught[0].message.reason == "no null space left"
+    assert caught[0].filename == __file__
 
 
 def test_no_check_when_s_is_given():

@@ -139,6 +139,20 @@ def row_contrasts(
     return falls / per_free
 
 
+#: Why rows of noise pass for constraints, in the warnings' words.
+_NOISE_PASSES = (
+    "Noise varies between demonstrations in every direction alike, as task motion does "
+    "along constraint rows only, so rows of noise look like constraints to the rule for S."
+)
+
+
+def _warn(message: str, reason: str, stacklevel: int) -> str:
+    """Raise the :class:`~cclearn.IdentifiabilityWarning` of a ``warn_if_*`` function
+    (``stacklevel`` as that function's) and return its reason."""
+    warnings.warn(IdentifiabilityWarning(message, reason), stacklevel=stacklevel + 2)
+    return reason
+
+
 def task_contrasts(
     rows: NDArray[np.float64], variation: NDArray[np.float64]
 ) -> NDArray[np.float64]:
@@ -196,15 +210,11 @@ def warn_if_task_variation_within_noise(
         "within the noise): no constraint row carries more than "
         f"{np.max(contrasts):.2g} times the task variation left per free direction of "
         "Ñ(x) (the motion of ũ_ts that differs between demonstrations through the same "
-        f"states; a row must show {NOISE_CONTRAST:g} times). Noise differs between "
-        "demonstrations in every direction alike, as task motion does along constraint "
-        "rows only, so rows of noise look like constraints to eq. (9); and rows far from "
-        "the constraint leave its task motion in the free directions. Check the noise "
+        f"states; a row must show {NOISE_CONTRAST:g} times). {_NOISE_PASSES} Rows far from "
+        "the constraint leave its task motion in the free directions too. Check the noise "
         "level of the data, try more basis functions for step 1, or give n_constraints."
     )
-    reason = "rows within the noise"
-    warnings.warn(IdentifiabilityWarning(message, reason), stacklevel=stacklevel + 1)
-    return reason
+    return _warn(message, "rows within the noise", stacklevel)
 
 
 def noise_contrast(
@@ -344,14 +354,10 @@ def warn_if_rows_within_noise(
         f"{listed} times the motion "
         "that is not a smooth function of x left per free direction of Ñ(x) (on the fit's "
         "smooth functions, then on richer ones; rows must show "
-        f"{NOISE_CONTRAST:g} times). Noise varies between demonstrations in every "
-        "direction, as task motion does along constraint rows, so rows of noise look like "
-        "constraints to the rule for S. Check the noise level of the data, record "
-        "demonstrations whose task targets differ more, or give n_constraints."
+        f"{NOISE_CONTRAST:g} times). {_NOISE_PASSES} Check the noise level of the data, "
+        "record demonstrations whose task targets differ more, or give n_constraints."
     )
-    reason = "rows within the noise"
-    warnings.warn(IdentifiabilityWarning(message, reason), stacklevel=stacklevel + 1)
-    return reason
+    return _warn(message, "rows within the noise", stacklevel)
 
 
 def warn_if_no_null_space(
@@ -386,6 +392,4 @@ def warn_if_no_null_space(
         "row for each direction. Check the noise level of the data, or give "
         f"n_constraints (at most {n_action - 1} leaves a null space)."
     )
-    reason = "no null space left"
-    warnings.warn(IdentifiabilityWarning(message, reason), stacklevel=stacklevel + 1)
-    return reason
+    return _warn(message, "no null space left", stacklevel)
