@@ -306,3 +306,27 @@ def test_the_closed_form_on_noisy_free_motion_says_its_rows_may_be_noise(n_actio
         warnings.simplefilter("error", IdentifiabilityWarning)
         model.fit(data.X, data.U)
     assert np.max(model.constraint_.task_contrasts_) > 100  # a plane's row (S = 1)
+
+
+def test_the_command_line_prints_each_rows_contrast_and_the_warning(tmp_path):
+    from click.testing import CliRunner
+
+    from cclearn.cli import cli
+
+    X, U = _noisy_free_motion(3, 1)
+    path = tmp_path / "free.csv"
+    header = "x0,x1,x2,u0,u1,u2"
+    np.savetxt(path, np.hstack([X, U]), delimiter=",", header=header, comments="")
+    try:  # click 8.1 needs mix_stderr=False; 8.2 always keeps them apart
+        runner = CliRunner(mix_stderr=False)
+    except TypeError:
+        runner = CliRunner()
+    args = ["fit", str(path), "--states", "x0,x1,x2", "--actions", "u0,u1,u2", "--out",
+            str(tmp_path / "m.npz")]  # fmt: skip
+    result = runner.invoke(cli, args)
+    assert result.exit_code == 0, result.output
+    line = next(x for x in result.stdout.splitlines() if x.startswith("rows against the noise"))
+    model = cclearn.load(tmp_path / "m.npz")
+    assert line.endswith(", ".join(f"{v:.3g}" for v in model.constraint_.task_contrasts_))
+    warning = result.stderr.strip().splitlines()
+    assert len(warning) == 1 and warning[0].startswith("cclearn: warning: S = 1 may be too high")

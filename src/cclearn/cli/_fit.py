@@ -24,6 +24,7 @@ from .. import (
     ProjectionLearner,
 )
 from .._base import named
+from .._noise_check import NOISE_CONTRAST
 from .._refine import RANK_SHARE, non_smooth_shares
 from .._tabular import read_columns
 from ._fit_recording import fit_recording
@@ -227,8 +228,9 @@ def fit(
     """Fit a model to states and actions in DATA and save it.
 
     DATA is CSV with a header row (columns by name) or NPZ (arrays by name). Printed are
-    the number of constraints found and the rank trace that chose it. For a recording of
-    positions (no actions), see 'cclearn fit-recording'.
+    the number of constraints found, the rank trace that chose it and how far each row
+    kept stands out of the noise. For a recording of positions (no actions), see
+    'cclearn fit-recording'.
 
     What the data must hold: the task part of the actions must vary between
     demonstrations through the same states (e.g. a target drawn per demonstration). A
@@ -319,4 +321,11 @@ def fit(
         values = "".join(f"{constraint.rank_trace_[name][s]:>14.6g}" for name in names)
         mark = "  <- chosen" if s == model.n_constraints_ and ranked is None else ""
         echo(f"  {s:<3}{values}{mark}")
+    contrasts = getattr(constraint, "task_contrasts_", None)
+    if contrasts is not None and contrasts.size:
+        echo(
+            "rows against the noise (task variation along each row kept over that left per "
+            f"free direction; about 1 for noise, the strongest must reach {NOISE_CONTRAST:g}): "
+            + ", ".join(f"{value:.3g}" for value in contrasts)
+        )
     echo(f"model saved to {model_path}")
