@@ -157,6 +157,7 @@ def test_an_unidentifiable_rank_fit_gives_that_reason_alone():
         model = ProjectionLearner(refine="rank", task_weight="auto", random_state=0).fit(X, U)
     assert model.n_constraints_ == 0
     assert [w.message.reason for w in caught] == ["task part fixed by the state"]
+    assert caught[0].filename == __file__
 
 
 def test_every_direction_a_constraint_says_no_null_space_is_left():
@@ -225,6 +226,7 @@ def test_the_defaults_on_noisy_free_motion_say_their_rows_may_be_noise(n_action,
     assert model.n_constraints_ >= 1
     assert model.constraint_.identifiability_ == "rows within the noise"
     assert [w.message.reason for w in caught] == ["rows within the noise"]
+    assert caught[0].filename == __file__  # raised in step 2, pointing at the caller
     contrasts = model.constraint_.task_contrasts_
     assert contrasts.shape == (model.n_constraints_,)
     assert np.max(contrasts) < NOISE_CONTRAST

@@ -438,10 +438,9 @@ default="state_dependent"
         U_ts, U_ns = null_space.decompose(X, U)
         null_space_share = float(np.sum(U_ns**2)) / max(float(np.sum(U**2)), 1e-300)
         _log.info("step 2: constraint (%s, %s)", constraint.kind, _method_of(constraint))
-        if chooses_rank:  # the refinement chooses S and weighs its own rows
-            _fit_without_noise_warning(constraint, X, U_ns, U_ts)
-        else:
-            constraint.fit(X, U_ns, U_ts)
+        # step 2's warnings point at the caller's line; with refine="rank" the refinement
+        # chooses S and weighs its own rows
+        _fit_step2(constraint, X, U_ns, U_ts, weigh_rows=not chooses_rank, stacklevel=2)
         self.null_space_ = null_space
         self.constraint_ = constraint
         self._copy_names(null_space, constraint)
@@ -659,20 +658,28 @@ default="state_dependent"
         self._set_iterations()
 
 
-def _fit_without_noise_warning(constraint, X, U_ns, U_ts) -> None:
-    """Step 2 for ``refine="rank"``: Algorithm 1's check of its rows against the noise
-    is about an S the refinement then replaces, so its warning is dropped (the
-    refinement weighs its own rows); every other warning passes on as raised."""
+def _fit_step2(constraint, X, U_ns, U_ts, *, weigh_rows: bool, stacklevel: int) -> None:
+    """Fit step 2 and raise its :class:`IdentifiabilityWarning` again from the caller of
+    ``ProjectionLearner.fit`` (``stacklevel`` as for :func:`warnings.warn` from ``fit``),
+    so that they point at the user's line, not at cclearn's; other warnings pass on as
+    raised.
+
+    Without ``weigh_rows`` (``refine="rank"``) step 2's check of its rows against the
+    noise is dropped: it is about an S that the refinement then replaces, and the
+    refinement weighs its own rows.
+    """
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", IdentifiabilityWarning)
         constraint.fit(X, U_ns, U_ts)
-    if constraint.identifiability_ == "rows within the noise":
+    noise = "rows within the noise"
+    if not weigh_rows and constraint.identifiability_ == noise:
         constraint.identifiability_ = None
     for warning in caught:
-        if getattr(warning.message, "reason", None) == "rows within the noise":
-            continue
-        warnings.warn_explicit(warning.message, warning.category, warning.filename,
-                               warning.lineno)  # fmt: skip
+        if not issubclass(warning.category, IdentifiabilityWarning):
+            warnings.warn_explicit(warning.message, warning.category, warning.filename,
+                                   warning.lineno)  # fmt: skip
+        elif weigh_rows or warning.message.reason != noise:
+            warnings.warn(warning.message, stacklevel=stacklevel + 1)
 
 
 def _method_of(constraint: ActionEstimator) -> str:
