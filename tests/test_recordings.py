@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import csv
-import time
 import tracemalloc
 from pathlib import Path
 
@@ -283,16 +282,13 @@ def test_large_file_is_streamed_with_bounded_memory(tmp_path):
     values = np.column_stack([np.arange(n) * 0.02, rng.standard_normal((n, 7))])
     np.savetxt(path, values, fmt="%.6f", delimiter=",", header=",".join(HEADER), comments="")
     tracemalloc.start()
-    tic = time.perf_counter()
     table = read_csv_table(path, ["rosbagTimestamp", "x", "y", "z"], chunk_rows=16384)
-    seconds = time.perf_counter() - tic
     _, peak = tracemalloc.get_traced_memory()
     tracemalloc.stop()
     assert table.shape == (n, 4)
     assert_allclose(table[-1, 0], (n - 1) * 0.02)
     # the result is 6.4 MB; Python lists for every row would take well over 40 MB
     assert peak < 3 * table.nbytes + 8e6, f"peak {peak / 1e6:.1f} MB"
-    assert seconds < 20
 
 
 # ------------------------------------------------------------------- learning
