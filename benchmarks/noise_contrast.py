@@ -31,11 +31,11 @@ Groups:
   reproduce sweep-noise`` (noise added to π, its variance that share of u's);
 * ``arm``: the three-link arm (50 trajectories, 100 basis functions, the defaults), each
   constraint;
-* ``algorithm1``: fits whose S Algorithm 1 chose right, to show why its strongest row is
-  weighed, not its weakest: the wiping test's arm (``make_wiping``, 20 × 150 samples, the
-  table's normal a row with b = 0; kind ``"selection"``, whose rule does not use the task
-  variation, so ρ here is on E, and no check runs), the toy with 80 points and 6 basis
-  functions, and with 300 points and 8 (S right, rows far off);
+* ``algorithm1``: fits whose S Algorithm 1 chose right: the wiping test's arm
+  (``make_wiping``, 20 × 150 samples, the table's normal a row with b = 0; kind
+  ``"selection"``, whose rule does not use the task variation, so ρ here is on E, and no
+  check runs), the toy with 80 points and 6 basis functions, and with 300 points and 8
+  (S right, rows far off);
 * ``lwr`` (not run by default: slow): the 7-joint arm of ``cclearn reproduce lwr``, each
   constraint, fitted as a user would fit cclearn's learn Λ there
   (``ProjectionLearner("selection", refine="rank")`` with the experiment's basis and

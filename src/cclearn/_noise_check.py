@@ -42,9 +42,9 @@ row for the task variation v = ũ_ts^⊥ it carries (eq. (9) on v, see
 is Σ_n (f_k · v_n)², the variation along the k-th direction of the rows' span, over
 Σ_n ‖Ñ v_n‖² / (Q − S), that left per free direction (:func:`task_contrasts`). Noise
 varies in every direction alike, so rows of noise score about 1. There the *strongest* row
-is weighed, not the weakest: Algorithm 1 also keeps rows along which nothing moves (b = 0,
-as the table's normal in the wiping experiment, weakest E contrast 0.84 with S right), but
-a fit whose every row is within the noise found no task motion at all. Below
+is weighed: a fit none of whose rows stands out of the noise found no task motion at all.
+(Kind ``"selection"`` keeps its own rule, which also keeps rows along which nothing moves,
+as the table's normal in the wiping experiment, b = 0 along it; it is not weighed.) Below
 :data:`NOISE_CONTRAST`, S may be too high (noisy free motion: S = 1 to 4 where S = 0,
 strongest contrasts 0.82 to 1.42), or the rows are far from the constraint, which leaves
 its task motion in the free directions (the toy with 6 or 8 basis functions, S right:
