@@ -74,6 +74,7 @@ __all__ = [
     "NOISE_CONTRAST",
     "NULL_SPACE_SHARE",
     "RICHER_BASIS",
+    "ROWS_WITHIN_NOISE",
     "noise_contrast",
     "rejected_row_contrast",
     "row_contrasts",
@@ -138,6 +139,9 @@ def row_contrasts(
         return np.full(n_rows, np.inf)
     return falls / per_free
 
+
+#: The reason (``IdentifiabilityWarning.reason``) of both row checks.
+ROWS_WITHIN_NOISE = "rows within the noise"
 
 #: Why rows of noise pass for constraints, in the warnings' words.
 _NOISE_PASSES = (
@@ -214,7 +218,7 @@ def warn_if_task_variation_within_noise(
         "the constraint leave its task motion in the free directions too. Check the noise "
         "level of the data, try more basis functions for step 1, or give n_constraints."
     )
-    return _warn(message, "rows within the noise", stacklevel)
+    return _warn(message, ROWS_WITHIN_NOISE, stacklevel)
 
 
 def noise_contrast(
@@ -357,7 +361,7 @@ def warn_if_rows_within_noise(
         f"{NOISE_CONTRAST:g} times). {_NOISE_PASSES} Check the noise level of the data, "
         "record demonstrations whose task targets differ more, or give n_constraints."
     )
-    return _warn(message, "rows within the noise", stacklevel)
+    return _warn(message, ROWS_WITHIN_NOISE, stacklevel)
 
 
 def warn_if_no_null_space(
@@ -387,9 +391,7 @@ def warn_if_no_null_space(
         f"S = {n_action} may be too high (no null space left): every direction was "
         "taken for a constraint, so Ñ(x) = 0 and the model explains all motion as task "
         f"motion, yet step 1 found null-space motion carrying {null_space_share:.0%} of "
-        "the action energy. Noise varies between demonstrations in every direction, "
-        "as task motion does along constraint rows, and the rule for S then keeps a "
-        "row for each direction. Check the noise level of the data, or give "
+        f"the action energy. {_NOISE_PASSES} Check the noise level of the data, or give "
         f"n_constraints (at most {n_action - 1} leaves a null space)."
     )
     return _warn(message, "no null space left", stacklevel)

@@ -28,6 +28,7 @@ from ._closed_form import ClosedFormConstraint
 from ._constraints import ConstraintModel
 from ._noise_check import (
     NOISE_CONTRAST,
+    ROWS_WITHIN_NOISE,
     rejected_row_contrast,
     smooth_bases,
     warn_if_no_null_space,
@@ -671,14 +672,13 @@ def _fit_step2(constraint, X, U_ns, U_ts, *, weigh_rows: bool, stacklevel: int) 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", IdentifiabilityWarning)
         constraint.fit(X, U_ns, U_ts)
-    noise = "rows within the noise"
-    if not weigh_rows and constraint.identifiability_ == noise:
+    if not weigh_rows and constraint.identifiability_ == ROWS_WITHIN_NOISE:
         constraint.identifiability_ = None
     for warning in caught:
         if not issubclass(warning.category, IdentifiabilityWarning):
             warnings.warn_explicit(warning.message, warning.category, warning.filename,
                                    warning.lineno)  # fmt: skip
-        elif weigh_rows or warning.message.reason != noise:
+        elif weigh_rows or warning.message.reason != ROWS_WITHIN_NOISE:
             warnings.warn(warning.message, stacklevel=stacklevel + 1)
 
 
