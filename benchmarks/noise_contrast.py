@@ -11,7 +11,7 @@ noise") where they do not stand out:
   over that left per free direction, below ``NOISE_CONTRAST`` = 2 on the fit's smooth
   functions and on ``RICHER_BASIS`` times as many;
 * where Algorithm 1 did (the defaults) or the closed form: the task contrast of the
-  strongest row, the task variation ũ_ts^⊥ along it over that left per free direction
+  weakest row, the task variation ũ_ts^⊥ along it over that left per free direction
   (``task_contrasts_`` of the fitted step 2), below 2;
 * ("no null space left") where S = Q.
 
@@ -24,6 +24,11 @@ Groups:
   ``method="closed_form"`` and ``refine="rank", task_weight="auto"``;
 * ``planes``: ``make_point_on_surface`` planes (Q = 3 with S = 1, Q = 5 with S = 2; 30
   trajectories) with the same noise, the same three fittings;
+* ``grid`` (not run by default: about 35 min with ``--jobs 2``): the defaults only, on
+  planes (Q, S) = (3, 1), (4, 1), (4, 2), (5, 1), (5, 2), (5, 3), (7, 2), (7, 3) from 30
+  and 100 trajectories at σ = 0, 0.01, 0.05 and 0.1, and on spheres in R^3 and R^5 (30
+  trajectories, σ = 0 and 0.01); it ends with the count of fits flagged ("rows within
+  the noise") among those with S right and those with S wrong, per noise level;
 * ``sphere``: a point on the unit sphere in R^3 (30 trajectories, noise-free), the
   defaults, whose rows are far from the sphere's normal (the limitations guide);
 * ``toy``: the paper's limit-cycle toy (150 points, the protocol of ``cclearn reproduce
@@ -42,11 +47,11 @@ Groups:
   ``task_weight``; training data made as one of its trials makes them, for seeds 0, 1, …).
 
 Prints one row per case and fitting: S per seed; per seed, for Algorithm 1's S the task
-contrast of its strongest row, else ρ of the weakest row on step 1's smooth functions
-(NaN: S = 0 or S = Q); ρ of each row (:func:`cclearn._noise_check.row_contrasts`) for the
-seed whose weakest row is weakest; the median NPPE on the training states (against the
-true N and π; NaN where the data have none); and the reasons of the
-``IdentifiabilityWarning`` raised per seed.
+contrast of its weakest row (and of its strongest), else ρ of the weakest row on step 1's
+smooth functions (NaN: S = 0 or S = Q); ρ of each row
+(:func:`cclearn._noise_check.row_contrasts`) for the seed whose weakest row is weakest;
+the median NPPE on the training states (against the true N and π; NaN where the data
+have none); and the reasons of the ``IdentifiabilityWarning`` raised per seed.
 """
 
 from __future__ import annotations
@@ -54,6 +59,8 @@ from __future__ import annotations
 import argparse
 import time
 import warnings
+from collections import Counter
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -62,10 +69,17 @@ from cclearn._noise_check import noise_contrast, row_contrasts
 from cclearn.metrics import nppe
 from cclearn.systems import make_arm, make_point_on_surface, make_toy
 
+try:
+    from joblib import Parallel, delayed
+except ImportError:  # pragma: no cover - joblib is a dependency of cclearn
+    Parallel = None
+
 RANK = {"refine": "rank", "task_weight": "auto"}
 FITTINGS = (("defaults", {}), ("closed form", {"method": "closed_form"}), ("refine=rank", RANK))
 NOISE = (0.0, 0.01, 0.1)
-N_BASIS = {2: 16, 3: 16, 5: 24}
+N_BASIS = {2: 16, 3: 16, 4: 20, 5: 24, 7: 32}
+GRID = ((3, 1), (4, 1), (4, 2), (5, 1), (5, 2), (5, 3), (7, 2), (7, 3))
+GRID_NOISE = (0.0, 0.01, 0.05, 0.1)
 
 
 def noisy(U, sigma: float, seed: int):
@@ -88,19 +102,30 @@ def fit(X, U, truth=None, **params):
     spectral, k = model.null_space_._smooth_coordinates(X)
     rows = model.constraint_.predict_constraint(X)
     task = getattr(model.constraint_, "task_contrasts_", None)
-    if task is not None:  # Algorithm 1 chose S: its strongest row, on the task variation
-        rho = float(np.max(task)) if task.size else float("nan")
+    if task is not None:  # Algorithm 1 chose S: its weakest row, on the task variation
+        rho = f"{np.min(task):.3g} ({np.max(task):.3g})" if task.size else "nan"
     else:
-        rho = noise_contrast(rows, U, spectral.left[:, :k])
+        rho = f"{noise_contrast(rows, U, spectral.left[:, :k]):.3g}"
     error = float("nan")
     if truth is not None:
         error = nppe(truth.N, model.predict_projection(X), truth.Pi, truth.U)
     return model, (rho, row_contrasts(rows, U, spectral.left[:, :k])), error, reasons
 
 
+def grid_fit(surface: str, q: int, s_true: int, sigma: float, n_trajectories: int, seed: int):
+    """One default fit of the ``grid`` group, as :func:`fit` returns it (the model reduced
+    to its S, so that it travels back from a worker)."""
+    data = make_point_on_surface(n_trajectories, q, surface, n_constraints=s_true,
+                                 random_state=seed)  # fmt: skip
+    model, rhos, error, reasons = fit(
+        data.X, noisy(data.U, sigma, seed), data, n_basis=N_BASIS[q], random_state=seed
+    )
+    return SimpleNamespace(n_constraints_=model.n_constraints_), rhos, error, reasons
+
+
 def row(label: str, true_s: int, results, seconds: float) -> None:
     found = [m.n_constraints_ for m, _, _, _ in results]
-    rhos = " ".join(f"{rho:.3g}" for _, (rho, _), _, _ in results)
+    rhos = " ".join(rho for _, (rho, _), _, _ in results)
     weakest = min(
         (contrasts for _, (_, contrasts), _, _ in results if contrasts.size),
         key=np.min,
@@ -124,8 +149,9 @@ def main() -> None:
         "--groups",
         nargs="+",
         default=["free", "planes", "toy", "arm"],
-        choices=["free", "planes", "sphere", "toy", "arm", "algorithm1", "lwr"],
+        choices=["free", "planes", "grid", "sphere", "toy", "arm", "algorithm1", "lwr"],
     )
+    parser.add_argument("--jobs", type=int, default=1, help="fits at once (grid only)")
     args = parser.parse_args()
     seeds = range(args.seeds)
     print(
@@ -169,6 +195,34 @@ def main() -> None:
                 for name, params in FITTINGS:
                     label = f"planes, Q = {q}, σ = {sigma}, {name}"
                     case(label, s_true, make, n_basis=N_BASIS[q], **params)
+    if "grid" in args.groups:
+        cases = [("plane", q, s_true, sigma, n_traj) for q, s_true in GRID
+                 for sigma in GRID_NOISE for n_traj in (30, 100)]  # fmt: skip
+        cases += [("sphere", q, 1, sigma, 30) for q in (3, 5) for sigma in (0.0, 0.01)]
+        run = Parallel(n_jobs=args.jobs) if Parallel is not None and args.jobs > 1 else None
+        tally = Counter()
+        for surface, q, s_true, sigma, n_traj in cases:
+            start = time.perf_counter()
+            todo = [(surface, q, s_true, sigma, n_traj, seed) for seed in seeds]
+            if run is None:
+                results = [grid_fit(*job) for job in todo]
+            else:
+                results = run(delayed(grid_fit)(*job) for job in todo)
+            label = f"{surface}s, Q = {q}, S = {s_true}, σ = {sigma}, {n_traj} trajectories"
+            row(label, s_true, results, (time.perf_counter() - start) / len(todo))
+            for model, _, _, reasons in results:
+                key = (surface, sigma, model.n_constraints_ == s_true)
+                tally[key + ("fits",)] += 1
+                tally[key + ("flagged",)] += "rows within the noise" in reasons
+        print("\n| surface | σ | S right: flagged / fits | S wrong: flagged / fits |")
+        print("|---|---|---|---|")
+        for surface, sigma in sorted({key[:2] for key in tally}):
+            cells = [
+                f"{tally[(surface, sigma, right, 'flagged')]} / "
+                f"{tally[(surface, sigma, right, 'fits')]}"
+                for right in (True, False)
+            ]
+            print(f"| {surface} | {sigma} | {cells[0]} | {cells[1]} |", flush=True)
     if "sphere" in args.groups:
 
         def make(seed):

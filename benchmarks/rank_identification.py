@@ -2,7 +2,10 @@
 
 A point moving on planes or a sphere (``make_point_on_surface``: a task target drawn per
 trajectory, a smooth null-space policy, 40 steps per trajectory), fitted by
-``ProjectionLearner`` with both step-2 methods at two data sizes. Prints one row per case:
+``ProjectionLearner`` with both step-2 methods at two data sizes, of kind
+``"state_independent"`` on planes and ``"state_dependent"`` on the sphere (``--kind``
+sets one kind for all cases, e.g. the default ``state_dependent`` for a user who does
+not know that the planes are constant). Prints one row per case:
 the share of seeds with S right and the S found per seed. ``--task-weight`` sets step 1's
 ``task_weight`` (a number or "auto"; see :mod:`cclearn._null_space`); ``--refine rank``
 chooses S by the refinement (``ProjectionLearner(refine="rank")``, iterative step 2 only:
@@ -15,7 +18,7 @@ that was not smooth (what :data:`cclearn._refine.RANK_SHARE` and ``RANK_DOUBT`` 
 against).
 
     python benchmarks/rank_identification.py [--seeds 5] [--task-weight auto]
-        [--refine auto|rank] [--refine-removal 0.01]
+        [--refine auto|rank] [--refine-removal 0.01] [--kind state_dependent]
 """
 
 from __future__ import annotations
@@ -50,6 +53,12 @@ def main() -> None:
     parser.add_argument("--refine", choices=["auto", "rank"], default="auto")
     parser.add_argument("--refine-removal", type=float, default=0.0)
     parser.add_argument("--shares", action="store_true", help="print each fit's rows tried")
+    parser.add_argument(
+        "--kind",
+        choices=["state_independent", "state_dependent", "vector_field"],
+        help="step 2's kind for every case (default: constant rows on planes, "
+        "state_dependent on the sphere)",
+    )
     args = parser.parse_args()
     warnings.simplefilter("ignore")  # counted from each fit's identifiability_ instead
     print(
@@ -59,6 +68,7 @@ def main() -> None:
     cases = CASES if args.cases is None else [CASES[i] for i in args.cases]
     for surface, n_action, n_constraints in cases:
         kind = "state_dependent" if surface == "sphere" else "state_independent"
+        kind = args.kind or kind
         methods = ("iterative",) if args.refine == "rank" else ("iterative", "closed_form")
         for method in methods:
             for n_trajectories in args.trajectories:

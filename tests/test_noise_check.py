@@ -203,17 +203,38 @@ def test_the_task_contrast_is_one_plus_the_task_to_noise_ratio(seed, ratio):
     assert task_contrasts(np.broadcast_to(np.eye(3), (n, 3, 3)), variation).size == 0
 
 
-def test_algorithm_1_rows_within_the_noise_warn_on_the_strongest():
-    """Algorithm 1 keeps rows that carry nothing (b = 0 along them) beside true ones:
-    only a fit none of whose rows stands out of the noise is flagged."""
+def test_algorithm_1_rows_within_the_noise_warn_on_the_weakest():
+    """Algorithm 1's task-variation rule keeps no row that carries nothing, so one row
+    within the noise beside strong ones is flagged, and named."""
     with pytest.warns(IdentifiabilityWarning, match=r"S = 2 may be too high.*1\.5 times"):
         reason = warn_if_task_variation_within_noise(np.array([1.5, 0.9]))
     assert reason == "rows within the noise"
+    with pytest.warns(IdentifiabilityWarning, match=r"row 2 \(in the order kept.*0\.8 times"):
+        warn_if_task_variation_within_noise(np.array([40.0, 0.8]))
+    with pytest.warns(IdentifiabilityWarning, match=r"rows 1, 3 .*as little as 0\.7 times"):
+        warn_if_task_variation_within_noise(np.array([1.9, 40.0, 0.7]))
     with warnings.catch_warnings():
         warnings.simplefilter("error", IdentifiabilityWarning)
-        assert warn_if_task_variation_within_noise(np.array([0.8, 40.0])) is None
+        assert warn_if_task_variation_within_noise(np.array([2.0, 40.0])) is None
         assert warn_if_task_variation_within_noise(np.zeros(0)) is None
         assert warn_if_task_variation_within_noise(np.array([np.inf])) is None
+
+
+def test_a_row_of_noise_beside_a_true_row_is_flagged():
+    """A plane in R^4 (S = 1) with noise of 10 % of the RMS action: the defaults keep the
+    plane's row and noise beside it (S = 2). Only the weakest row is within the noise."""
+    data = make_point_on_surface(30, 4, n_constraints=1, random_state=2)
+    rng = np.random.default_rng([2, 1])
+    U = data.U + 0.1 * np.sqrt(np.mean(np.sum(data.U**2, axis=1))) * (
+        rng.standard_normal(data.U.shape)
+    )
+    with pytest.warns(IdentifiabilityWarning, match="rows within the noise") as caught:
+        model = ProjectionLearner(n_basis=20, random_state=2).fit(data.X, U)
+    assert model.n_constraints_ > 1
+    contrasts = model.constraint_.task_contrasts_
+    assert np.max(contrasts) > NOISE_CONTRAST > np.min(contrasts)
+    assert [w.message.reason for w in caught] == ["rows within the noise"]
+    assert model.constraint_.identifiability_ == "rows within the noise"
 
 
 @pytest.mark.parametrize("n_action, seed", [(2, 0), (3, 1), (3, 2)])

@@ -41,15 +41,18 @@ row for the task variation v = ũ_ts^⊥ it carries (eq. (9) on v, see
 :mod:`cclearn._constraints`), and its rows are weighed on that: row k's *task contrast*
 is Σ_n (f_k · v_n)², the variation along the k-th direction of the rows' span, over
 Σ_n ‖Ñ v_n‖² / (Q − S), that left per free direction (:func:`task_contrasts`). Noise
-varies in every direction alike, so rows of noise score about 1. There the *strongest* row
-is weighed: a fit none of whose rows stands out of the noise found no task motion at all.
-(Kind ``"selection"`` keeps its own rule, which also keeps rows along which nothing moves,
-as the table's normal in the wiping experiment, b = 0 along it; it is not weighed.) Below
-:data:`NOISE_CONTRAST`, S may be too high (noisy free motion: S = 1 to 4 where S = 0,
-strongest contrasts 0.82 to 1.42), or the rows are far from the constraint, which leaves
-its task motion in the free directions (the toy with 6 or 8 basis functions, S right:
-NPPE medians 1.7 and 0.43; ``benchmarks/noise_contrast.py --groups free algorithm1``).
-:class:`~cclearn.ClosedFormConstraint` weighs its rows the same way.
+varies in every direction alike, so rows of noise score about 1. Each row is weighed,
+and a fit warns when its *weakest* row is below :data:`NOISE_CONTRAST`. This rule never
+keeps a row that carries no task variation (b = 0 along a row does not lower eq. (9) on
+v), so a weak row is one the noise may have set. (Kind ``"selection"`` keeps its own
+rule, which also keeps rows along which nothing moves, as the table's normal in the
+wiping experiment; it is not weighed.) Below the threshold, S may be too high (noisy
+free motion: S = 1 to 4 where S = 0; a row of noise beside true rows on noisy planes),
+or the rows are far from the constraint, which leaves its task motion in the free
+directions (the toy with 6 or 8 basis functions, S right: NPPE medians 1.7 and 0.43;
+``benchmarks/noise_contrast.py``). Rows too many beside true ones on noise-free data
+carry task variation of their own (the shrunken ũ_ns of the limitations guide) and
+pass. :class:`~cclearn.ClosedFormConstraint` weighs its rows the same way.
 
 Every fit that chose S is checked for S = Q: a fit that took every direction for a
 constraint leaves no null space (Ñ = 0), and when step 1 found null-space motion carrying
@@ -191,14 +194,14 @@ def task_contrasts(
 def warn_if_task_variation_within_noise(
     contrasts: NDArray[np.float64], stacklevel: int = 2
 ) -> str | None:
-    """Warn (:class:`~cclearn.IdentifiabilityWarning`) when no row that Algorithm 1 kept
-    carries :data:`NOISE_CONTRAST` times the task variation left per free direction
-    (the module notes).
+    """Warn (:class:`~cclearn.IdentifiabilityWarning`) when a row that Algorithm 1 kept
+    carries less than :data:`NOISE_CONTRAST` times the task variation left per free
+    direction (the weakest row; the module notes).
 
     Parameters
     ----------
     contrasts : ndarray of shape (S,)
-        The kept rows' :func:`task_contrasts` (empty: nothing to weigh).
+        The kept rows' :func:`task_contrasts`, in their order (empty: nothing to weigh).
     stacklevel : int, default=2
         Of the warning, as for :func:`warnings.warn` from the caller.
 
@@ -207,16 +210,28 @@ def warn_if_task_variation_within_noise(
     str or None
         ``"rows within the noise"`` when the warning was raised, else None.
     """
-    if not contrasts.size or not np.max(contrasts) < NOISE_CONTRAST:
+    if not contrasts.size or not np.min(contrasts) < NOISE_CONTRAST:
         return None
+    weak = np.flatnonzero(contrasts < NOISE_CONTRAST)
+    if weak.size == contrasts.size:
+        which = (
+            f"no constraint row carries more than {np.max(contrasts):.2g} times the task variation"
+        )
+    else:
+        listed = ", ".join(str(k + 1) for k in weak)
+        several = weak.size > 1
+        which = (
+            f"constraint row{'s' if several else ''} {listed} (in the order kept, each "
+            f"after those before it) {'carry as little as' if several else 'carries only'} "
+            f"{np.min(contrasts):.2g} times the task variation"
+        )
     message = (
         f"S = {contrasts.size} may be too high, or the rows far from the constraint (rows "
-        "within the noise): no constraint row carries more than "
-        f"{np.max(contrasts):.2g} times the task variation left per free direction of "
-        "Ñ(x) (the motion of ũ_ts that differs between demonstrations through the same "
-        f"states; a row must show {NOISE_CONTRAST:g} times). {_NOISE_PASSES} Rows far from "
-        "the constraint leave its task motion in the free directions too. Check the noise "
-        "level of the data, try more basis functions for step 1, or give n_constraints."
+        f"within the noise): {which} left per free direction of Ñ(x) (the motion of ũ_ts "
+        "that differs between demonstrations through the same states; each row must show "
+        f"{NOISE_CONTRAST:g} times). {_NOISE_PASSES} Rows far from the constraint leave its "
+        "task motion in the free directions too. Check the noise level of the data, try "
+        "more basis functions for step 1, or give n_constraints."
     )
     return _warn(message, ROWS_WITHIN_NOISE, stacklevel)
 

@@ -325,7 +325,7 @@ def fit(
     if contrasts is not None and contrasts.size:
         echo(
             "rows against the noise (task variation along each row kept over that left per "
-            f"free direction; about 1 for noise, the strongest must reach {NOISE_CONTRAST:g}): "
+            f"free direction; about 1 for noise, each must reach {NOISE_CONTRAST:g}): "
             + ", ".join(f"{value:.3g}" for value in contrasts)
         )
     echo(f"model saved to {model_path}")
