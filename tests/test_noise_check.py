@@ -221,8 +221,9 @@ def test_algorithm_1_rows_within_the_noise_warn_on_the_weakest():
 
 
 def test_a_row_of_noise_beside_a_true_row_is_flagged():
-    """A plane in R^4 (S = 1) with noise of 10 % of the RMS action: the defaults keep the
-    plane's row and noise beside it (S = 2). Only the weakest row is within the noise."""
+    """A plane in R^4 (S = 1) with noise of 10 % of the RMS action: the defaults keep a
+    strong row and noise beside it (S = 2). Only the weakest row is within the noise, and
+    weighing the strongest (the earlier rule) would not have warned."""
     data = make_point_on_surface(30, 4, n_constraints=1, random_state=2)
     rng = np.random.default_rng([2, 1])
     U = data.U + 0.1 * np.sqrt(np.mean(np.sum(data.U**2, axis=1))) * (
