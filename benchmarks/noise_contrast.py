@@ -24,7 +24,7 @@ Groups:
   ``method="closed_form"`` and ``refine="rank", task_weight="auto"``;
 * ``planes``: ``make_point_on_surface`` planes (Q = 3 with S = 1, Q = 5 with S = 2; 30
   trajectories) with the same noise, the same three fittings;
-* ``grid`` (not run by default: about 35 min with ``--jobs 2``): the defaults only, on
+* ``grid`` (not run by default: about 45 min with ``--jobs 2``): the defaults only, on
   planes (Q, S) = (3, 1), (4, 1), (4, 2), (5, 1), (5, 2), (5, 3), (7, 2), (7, 3) from 30
   and 100 trajectories at σ = 0, 0.01, 0.05 and 0.1, and on spheres in R^3 and R^5 (30
   trajectories, σ = 0 and 0.01); it ends with the count of fits flagged ("rows within
