@@ -63,16 +63,12 @@ from collections import Counter
 from types import SimpleNamespace
 
 import numpy as np
+from joblib import Parallel, delayed
 
 from cclearn import IdentifiabilityWarning, ProjectionLearner
-from cclearn._noise_check import noise_contrast, row_contrasts
+from cclearn._noise_check import ROWS_WITHIN_NOISE, noise_contrast, row_contrasts
 from cclearn.metrics import nppe
 from cclearn.systems import make_arm, make_point_on_surface, make_toy
-
-try:
-    from joblib import Parallel, delayed
-except ImportError:  # pragma: no cover - joblib is a dependency of cclearn
-    Parallel = None
 
 RANK = {"refine": "rank", "task_weight": "auto"}
 FITTINGS = (("defaults", {}), ("closed form", {"method": "closed_form"}), ("refine=rank", RANK))
@@ -199,21 +195,18 @@ def main() -> None:
         cases = [("plane", q, s_true, sigma, n_traj) for q, s_true in GRID
                  for sigma in GRID_NOISE for n_traj in (30, 100)]  # fmt: skip
         cases += [("sphere", q, 1, sigma, 30) for q in (3, 5) for sigma in (0.0, 0.01)]
-        run = Parallel(n_jobs=args.jobs) if Parallel is not None and args.jobs > 1 else None
+        run = Parallel(n_jobs=args.jobs)  # n_jobs=1: in this process, one fit after another
         tally = Counter()
         for surface, q, s_true, sigma, n_traj in cases:
             start = time.perf_counter()
             todo = [(surface, q, s_true, sigma, n_traj, seed) for seed in seeds]
-            if run is None:
-                results = [grid_fit(*job) for job in todo]
-            else:
-                results = run(delayed(grid_fit)(*job) for job in todo)
+            results = run(delayed(grid_fit)(*job) for job in todo)
             label = f"{surface}s, Q = {q}, S = {s_true}, σ = {sigma}, {n_traj} trajectories"
             row(label, s_true, results, (time.perf_counter() - start) / len(todo))
             for model, _, _, reasons in results:
                 key = (surface, sigma, model.n_constraints_ == s_true)
                 tally[key + ("fits",)] += 1
-                tally[key + ("flagged",)] += "rows within the noise" in reasons
+                tally[key + ("flagged",)] += ROWS_WITHIN_NOISE in reasons
         print("\n| surface | σ | S right: flagged / fits | S wrong: flagged / fits |")
         print("|---|---|---|---|")
         for surface, sigma in sorted({key[:2] for key in tally}):

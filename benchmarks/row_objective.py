@@ -67,15 +67,15 @@ def main() -> None:
     args = parser.parse_args()
     cases = [("planes", size, size[1]) for size in PLANES]
     cases += [("arm", constraint, 2) for constraint in ("xz", "xtheta", "ztheta")]
-    jobs = [(case, size, objective, seed) for case, size, _ in cases
-            for objective in OBJECTIVES for seed in range(args.seeds)]  # fmt: skip
+    blocks = [(case, size, true_s, objective) for case, size, true_s in cases
+              for objective in OBJECTIVES]  # fmt: skip
+    jobs = [(case, size, objective, seed) for case, size, _, objective in blocks
+            for seed in range(args.seeds)]  # fmt: skip
     results = Parallel(n_jobs=args.jobs)(delayed(one)(*job) for job in jobs)
     print("| case | true S | objective | S per seed | NPPE median | NPPE per seed | s per fit |")
     print("|---|---|---|---|---|---|---|")
-    for index in range(0, len(jobs), args.seeds):
-        case, size, objective, _ = jobs[index]
-        true_s = next(s for c, z, s in cases if (c, z) == (case, size))
-        block = results[index : index + args.seeds]
+    for index, (case, size, true_s, objective) in enumerate(blocks):
+        block = results[index * args.seeds : (index + 1) * args.seeds]
         found = [s for s, _, _ in block]
         errors = [e for _, e, _ in block]
         label = f"planes, Q = {size[0]}" if case == "planes" else f"arm, {size}"
