@@ -29,6 +29,7 @@ Groups:
   and 100 trajectories at σ = 0, 0.01, 0.05 and 0.1, and on spheres in R^3 and R^5 (30
   trajectories, σ = 0 and 0.01); it ends with the count of fits flagged ("rows within
   the noise") among those with S right and those with S wrong, per noise level;
+  ``--objective auto`` fits the rows as ``ConstraintModel(objective="auto")`` does;
 * ``sphere``: a point on the unit sphere in R^3 (30 trajectories, noise-free), the
   defaults, whose rows are far from the sphere's normal (the limitations guide);
 * ``toy``: the paper's limit-cycle toy (150 points, the protocol of ``cclearn reproduce
@@ -66,6 +67,7 @@ import numpy as np
 from joblib import Parallel, delayed
 
 from cclearn import IdentifiabilityWarning, ProjectionLearner
+from cclearn._constraints import ROW_OBJECTIVES
 from cclearn._noise_check import ROWS_WITHIN_NOISE, noise_contrast, row_contrasts
 from cclearn.metrics import nppe
 from cclearn.systems import make_arm, make_point_on_surface, make_toy
@@ -108,13 +110,20 @@ def fit(X, U, truth=None, **params):
     return model, (rho, row_contrasts(rows, U, spectral.left[:, :k])), error, reasons
 
 
-def grid_fit(surface: str, q: int, s_true: int, sigma: float, n_trajectories: int, seed: int):
-    """One default fit of the ``grid`` group, as :func:`fit` returns it (the model reduced
-    to its S, so that it travels back from a worker)."""
+def grid_fit(surface, q: int, s_true: int, sigma: float, n_trajectories: int, seed: int,
+             objective: str = "ns"):  # fmt: skip
+    """One fit of the ``grid`` group (the defaults, with rows fitted on ``objective``), as
+    :func:`fit` returns it (the model reduced to its S, so that it travels back from a
+    worker)."""
     data = make_point_on_surface(n_trajectories, q, surface, n_constraints=s_true,
                                  random_state=seed)  # fmt: skip
     model, rhos, error, reasons = fit(
-        data.X, noisy(data.U, sigma, seed), data, n_basis=N_BASIS[q], random_state=seed
+        data.X,
+        noisy(data.U, sigma, seed),
+        data,
+        n_basis=N_BASIS[q],
+        objective=objective,
+        random_state=seed,
     )
     return SimpleNamespace(n_constraints_=model.n_constraints_), rhos, error, reasons
 
@@ -148,6 +157,12 @@ def main() -> None:
         choices=["free", "planes", "grid", "sphere", "toy", "arm", "algorithm1", "lwr"],
     )
     parser.add_argument("--jobs", type=int, default=1, help="fits at once (grid only)")
+    parser.add_argument(
+        "--objective",
+        default="ns",
+        choices=ROW_OBJECTIVES,
+        help="the rows' objective in the grid (ConstraintModel's objective; default 'ns')",
+    )
     args = parser.parse_args()
     seeds = range(args.seeds)
     print(
@@ -199,7 +214,7 @@ def main() -> None:
         tally = Counter()
         for surface, q, s_true, sigma, n_traj in cases:
             start = time.perf_counter()
-            todo = [(surface, q, s_true, sigma, n_traj, seed) for seed in seeds]
+            todo = [(surface, q, s_true, sigma, n_traj, seed, args.objective) for seed in seeds]
             results = run(delayed(grid_fit)(*job) for job in todo)
             label = f"{surface}s, Q = {q}, S = {s_true}, σ = {sigma}, {n_traj} trajectories"
             row(label, s_true, results, (time.perf_counter() - start) / len(todo))

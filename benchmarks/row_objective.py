@@ -37,7 +37,7 @@ from cclearn.systems import make_arm, make_point_on_surface
 
 PLANES = ((4, 1), (5, 2), (7, 3))
 N_BASIS = {4: 20, 5: 24, 7: 32}
-OBJECTIVES = ("ns", "combined")
+OBJECTIVES = ("ns", "combined", "auto")
 
 
 def one(case: str, size, objective: str, seed: int):

@@ -106,6 +106,22 @@ def test_fit_with_a_task_weight(toy, tmp_path):
     assert model.null_space_.n_basis_ == 8 and model.n_constraints_ == 1
 
 
+def test_fit_with_a_row_objective(toy, tmp_path):
+    """--objective reaches step 2; on the toy (Q = 2) "auto" is eq. (7), one run."""
+    model_path = tmp_path / "auto.npz"
+    result = run(
+        "fit", toy["csv"], "--states", "x0,x1", "--actions", "u0,u1", "--out", model_path,
+        "--n-basis", 8, "--objective", "auto",
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    model = cclearn.load(model_path)
+    assert model.objective == model.constraint_.objective == "auto"
+    assert model.constraint_.row_objective_ == "ns"
+    refused = run("fit", toy["csv"], "--states", "x0,x1", "--actions", "u0,u1",
+                  "--out", tmp_path / "x.npz", "--objective", "both")  # fmt: skip
+    assert refused.returncode == 2 and "Traceback" not in refused.stderr
+
+
 def test_fit_in_one_thread_saves_the_same_model_as_on_every_cpu(toy, tmp_path):
     model_path = tmp_path / "one_thread.npz"
     result = run(

@@ -24,6 +24,18 @@ then sits in ũ_ts, where on raw ũ_ts it made the paper's rule add spurious vec
 "grows by at most ``tol`` × Σ‖ũ_ns‖² + Σ‖ũ_ts‖²". When the varying part is negligible an
 :class:`~cclearn.IdentifiabilityWarning` names the reason.
 
+Which objective fits the rows (``objective``): eq. (7) alone pins a row that may turn with x
+(kinds ``"state_dependent"`` and ``"vector_field"``) only where one free direction is left.
+At each x, eq. (7) is zeroed by any row orthogonal to ũ_ns(x) and to the rows before it;
+with S = Q − 1 those rows span the constraint, with S < Q − 1 they form a whole family, and
+step 1's ũ_ns, which shrinks where two or more directions are free, then lets the first row
+tilt and leave task variation for eq. (9) to keep more rows
+(``benchmarks/row_objective.py``). The paper's experiments all have S = Q − 1.
+``objective="auto"`` runs Algorithm 1 with rows of eq. (7) and again with rows of eq. (9);
+where the second keeps S ≥ Q − 1 the first is returned (eq. (7) pins those rows, and the
+task terms only add the error of ũ_ts), else the second. Constant kinds, Q = 2, data
+without ũ_ts and a fixed S < Q − 1 or ≥ Q − 1 need one run (:meth:`ConstraintModel._fit_rows`).
+
 Large data: above :data:`FIT_SAMPLES` rows, Algorithm 1 runs on a random
 :data:`FIT_SAMPLES` of them (drawn from ``random_state``). The constraint has few
 parameters (S(n_task − 1) for Λ, S(Q − 1) per basis function for a state-dependent Ã),
@@ -74,7 +86,10 @@ from ._validation import (
     make_rng,
 )
 
-__all__ = ["ConstraintModel", "FIT_SAMPLES", "KINDS"]
+__all__ = ["ConstraintModel", "FIT_SAMPLES", "KINDS", "ROW_OBJECTIVES"]
+
+#: Choices of ``ConstraintModel(objective=...)``: eqs. (7), (8), (9), or "auto" (module notes).
+ROW_OBJECTIVES = (*OBJECTIVES, "auto")
 
 #: Above this many rows Algorithm 1 runs on a random subset of this size (module notes).
 FIT_SAMPLES = 20_000
@@ -249,9 +264,12 @@ default="state_dependent"
     n_basis : int, default=16
         Radial basis functions for ``"state_dependent"`` and ``"vector_field"`` (ignored
         otherwise).
-    objective : {"ns", "ts", "combined"}, default="ns"
+    objective : {"ns", "ts", "combined", "auto"}, default="ns"
         Objective used to fit each vector: eq. (7) ``learn-n-uns`` (the paper's choice in
         Algorithm 1), eq. (8) ``learn-n-uts``, or their sum eq. (9) ``learn-n-with-tasks``.
+        ``"auto"`` (not in the paper): eq. (9) where eq. (7) cannot pin rows that turn
+        with x (S < Q − 1), eq. (7) where it can (see the module notes); the one used is
+        ``row_objective_``.
     rank_objective : {"ns", "ts", "combined"}, default="combined"
         Objective whose increase stops Algorithm 1 (the paper's: eq. (9) ``learn-n-with-tasks``).
         ``"ns"`` alone tends to stop too early and ``"ts"`` alone never stops; both are
@@ -319,8 +337,12 @@ default="state_dependent"
         Where Algorithm 1 chose S under the task-variation rule: each kept row's task
         variation over that left per free direction of Ñ (about 1 for a row of noise;
         empty for S = 0 or S = Q; :func:`cclearn._noise_check.task_contrasts`), else None.
+    row_objective_ : {"ns", "ts", "combined"}
+        The objective the returned rows were fitted with (``objective`` unless it is
+        ``"auto"``).
     n_iter_ : int
-        Levenberg–Marquardt iterations run in the whole fit (every start and vector).
+        Levenberg–Marquardt iterations run in the whole fit (every start and vector, and
+        both runs of Algorithm 1 under ``objective="auto"``).
     stop_reason_ : str
         Why the final fits of the vectors tried stopped (see
         :func:`~cclearn._optimize.summarise_reasons`): ``"max_iter"`` if any of them hit
@@ -382,7 +404,7 @@ default="state_dependent"
     # ----------------------------------------------------------------- validation
     def _check_params(self) -> None:
         check_common_params(self, KINDS)
-        check_choice(self.objective, "objective", OBJECTIVES)
+        check_choice(self.objective, "objective", ROW_OBJECTIVES)
         check_choice(self.rank_objective, "rank_objective", OBJECTIVES)
         check_nonnegative_int(self.n_restarts, "n_restarts")
         check_positive_int(self.screen_iter, "screen_iter")
@@ -434,7 +456,9 @@ default="state_dependent"
         unit = float(np.sum(variation**2)) if strict else energy_ns + energy_ts
         rule = _RankRule(self.rank_objective, self.tol, strict, unit)
         n_tries = max_constraints if self.n_constraints is None else self.n_constraints
-        kept, tried, terms = self._algorithm_1(kind, design, U_ns, variation, rule, n_tries, rng)
+        kept, tried, terms, fitted = self._fit_rows(
+            kind, design, U_ns, variation, rule, n_tries, rng
+        )
 
         self._store_vectors(kind, design, kept)
         self.rank_trace_ = {name: np.array([t[name] for t in terms]) for name in OBJECTIVES}
@@ -457,14 +481,45 @@ default="state_dependent"
                 self.identifiability_ = warn_if_task_variation_within_noise(
                     self.task_contrasts_, stacklevel=2
                 )
-        self.n_iter_ = sum(vector.n_iter for vector in tried)
-        self.stop_reason_ = summarise_reasons([v.reason for v in tried if v.reason is not None])
+        self.n_iter_ = sum(vector.n_iter for vector in fitted)
+        self.stop_reason_ = summarise_reasons([v.reason for v in fitted if v.reason is not None])
         self.n_features_in_ = X.shape[1]
         self.n_action_ = U_ns.shape[1]
         self.n_task_ = design.n_task
         return self
 
-    def _algorithm_1(self, kind, design, U_ns, U_ts, rule, n_tries, rng):
+    def _fit_rows(self, kind, design, U_ns, U_ts, rule, n_tries, rng):
+        """Algorithm 1 on the row objective, which ``objective="auto"`` chooses here.
+
+        Returns
+        -------
+        kept, tried, terms
+            Those of :meth:`_algorithm_1` for the returned rows.
+        fitted : list of _Vector
+            Every vector fitted in the runs made (one run, or two under ``"auto"``).
+        """
+        objective = self.objective
+        pinned = U_ns.shape[1] - 1  # S with one free direction left: eq. (7) pins the rows
+        if objective == "auto":
+            objective = "ns"
+            if U_ts is not None and kind.rows_turn and pinned > 1:
+                objective = None  # decided by the run on eq. (9), below
+                if self.n_constraints is not None:
+                    objective = "ns" if self.n_constraints >= pinned else "combined"
+        if objective is not None:
+            self.row_objective_ = objective
+            kept, tried, terms = self._algorithm_1(
+                kind, design, U_ns, U_ts, rule, n_tries, rng, objective
+            )
+            return kept, tried, terms, tried
+        # rows of eq. (7) first: where they are returned, they are the default's, bit for bit
+        by_ns = self._algorithm_1(kind, design, U_ns, U_ts, rule, n_tries, rng, "ns")
+        by_combined = self._algorithm_1(kind, design, U_ns, U_ts, rule, n_tries, rng, "combined")
+        self.row_objective_ = "ns" if len(by_combined[0]) >= pinned else "combined"
+        chosen = by_ns if self.row_objective_ == "ns" else by_combined
+        return (*chosen, by_ns[1] + by_combined[1])
+
+    def _algorithm_1(self, kind, design, U_ns, U_ts, rule, n_tries, rng, objective):
         """Algorithm 1 of the paper: fit vectors one at a time while eq. (9) says keep.
 
         ======================================================  ===========================
@@ -497,7 +552,7 @@ default="state_dependent"
         for _ in range(n_tries):
             with single_threaded_blas():  # lines 3 and 6
                 fit = _VectorFit(
-                    kind, design, previous, rows, U_ns, U_ts, self.objective, 1e-20 * rule.unit
+                    kind, design, previous, rows, U_ns, U_ts, objective, 1e-20 * rule.unit
                 )
                 vector = fit.run(
                     self.n_restarts, self.screen_iter, self.max_iter, rng, self.n_jobs
@@ -563,6 +618,7 @@ default="state_dependent"
                 "rank_scale_": self.rank_scale_,
                 "rank_rule_": self.rank_rule_,
                 "identifiability_": self.identifiability_,
+                "row_objective_": self.row_objective_,
                 "n_iter_": self.n_iter_,
                 "stop_reason_": self.stop_reason_,
                 "n_features_in_": self.n_features_in_,
@@ -584,4 +640,6 @@ default="state_dependent"
         }
         # absent from files of versions before it, and where the fit did not weigh rows
         self.task_contrasts_ = arrays.get(prefix + "task_contrasts")
+        if not hasattr(self, "row_objective_"):  # files of versions before it: no "auto"
+            self.row_objective_ = self.objective
         self.basis_ = basis_from_state(meta["basis"], prefix + "basis/", arrays)

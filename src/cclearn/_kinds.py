@@ -207,6 +207,9 @@ class ConstraintKind:
     #: The closed form takes its candidate rows from the task-energy fraction (with a
     #: task part) instead of from the stationary eigenproblem.
     rows_from_task_fraction: ClassVar[bool] = False
+    #: The rows may turn with x, so that eq. (7) pins them only where one free direction
+    #: is left (``ConstraintModel(objective="auto")``, :mod:`cclearn._constraints`).
+    rows_turn: ClassVar[bool] = False
     #: How a vector's weights become its direction: :func:`charted_direction` (eq. (11))
     #: or :func:`field_direction`.
     direction: ClassVar[Callable] = staticmethod(charted_direction)
@@ -361,6 +364,7 @@ class StateDependent(ConstraintKind):
     name = "state_dependent"
     screens_starts = True
     rows_from_task_fraction = True
+    rows_turn = True
 
     def fit_design(self, X, n_action, rng) -> Design:
         n_samples = X.shape[0]

@@ -48,13 +48,14 @@ def vector_residuals(
     U_ns : ndarray of shape (n, Q)
         ũ_ns.
     W_ts : ndarray of shape (n, Q) or None
-        Ñ_{s−1} ũ_ts, the task-space part not yet explained by earlier vectors.
+        Ñ_{s−1} ũ_ts, the task-space part not yet explained by earlier vectors; None (no
+        task part) makes the task residuals zero, and leaves them out.
     objective : {"ns", "ts", "combined"}
 
     Returns
     -------
     residuals : ndarray of shape (n, R)
-        R = 1 for "ns", Q for "ts", Q + 1 for "combined".
+        R = 1 for "ns", Q for "ts", Q + 1 for "combined" (1 without ``W_ts``).
     g : ndarray of shape (n, R, D) or None
         Derivative of each residual with respect to θ_n.
     """
@@ -64,7 +65,7 @@ def vector_residuals(
         parts.append(np.einsum("nq,nq->n", alpha, U_ns)[:, None])
         if d_alpha is not None:
             grads.append(np.einsum("nq,nqd->nd", U_ns, d_alpha)[:, None, :])
-    if objective in ("ts", "combined"):
+    if objective in ("ts", "combined") and W_ts is not None:  # None: no task part, zero
         along = np.einsum("nq,nq->n", alpha, W_ts)
         parts.append(W_ts - alpha * along[:, None])
         if d_alpha is not None:

@@ -62,12 +62,20 @@ def _is_recording_form(args: Sequence[str]) -> bool:
 
 
 def _constraint_model(
-    kind, n_basis, n_constraints, method, tol, seed, linear_features=False, jobs=None
+    kind,
+    n_basis,
+    n_constraints,
+    method,
+    tol,
+    seed,
+    linear_features=False,
+    jobs=None,
+    objective="ns",
 ):
     """Step 2: fitted alone for actions without a task part (``--no-task-part``), or
     given to the ProjectionLearner (``--linear-features``, which step 2 needs too)."""
-    step2, threads = ConstraintModel, {"n_jobs": jobs}
-    if method == "closed_form":  # eigen-decompositions: nothing to run in threads
+    step2, threads = ConstraintModel, {"n_jobs": jobs, "objective": objective}
+    if method == "closed_form":  # eigen-decompositions: nothing to run in threads or fit
         step2, threads = ClosedFormConstraint, {}
     return step2(
         kind,
@@ -194,6 +202,16 @@ def _task_weight(value: str) -> float | str:
     "refined without it). 0 is the plain rule.",
 )
 @click.option(
+    "--objective",
+    type=click.Choice(["ns", "combined", "auto"]),
+    default="ns",
+    show_default=True,
+    help="What step 2 fits each constraint row with (ConstraintModel's objective): 'ns' is "
+    "eq. (7), the paper's; 'combined' eq. (9); 'auto' eq. (9) where rows that turn with x "
+    "leave two or more free directions, which eq. (7) cannot pin, else eq. (7). Not used "
+    "by --method closed_form.",
+)
+@click.option(
     "--jobs",
     type=click.IntRange(min=1),
     default=None,
@@ -222,6 +240,7 @@ def fit(
     linear_features: bool,
     refine_basis: int | None,
     refine_removal: float,
+    objective: str,
     jobs: int | None,
     quiet: bool,
 ) -> None:
@@ -253,13 +272,15 @@ def fit(
     if no_task_part:
         basis = constraint_basis or n_basis
         model = _constraint_model(
-            kind, basis, n_constraints, method, tol, seed, linear_features, jobs
+            kind, basis, n_constraints, method, tol, seed, linear_features, jobs, objective
         )
     else:
         if linear_features:  # step 2 is given whole: its basis takes x too
             basis = constraint_basis or n_basis
             # unseeded, so that the learner seeds it from --seed as it seeds its own step 2
-            constraint = _constraint_model(kind, basis, n_constraints, method, tol, None, True)
+            constraint = _constraint_model(
+                kind, basis, n_constraints, method, tol, None, True, objective=objective
+            )
             step2 = {"constraint": constraint}
         else:
             step2 = {
@@ -268,6 +289,7 @@ def fit(
                 "n_constraints": n_constraints,
                 "method": method,
                 "tol": tol,
+                "objective": objective,
             }
         model = ProjectionLearner(
             n_basis=n_basis,

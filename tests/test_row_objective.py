@@ -1,0 +1,141 @@
+"""``ConstraintModel(objective="auto")``: eq. (9) fits the rows where eq. (7) cannot pin rows
+that turn with x (S < Q − 1), eq. (7) where it can (issue 8, must 3; the module notes of
+cclearn._constraints)."""
+
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cclearn import ConstraintModel, ProjectionLearner, load, save
+from cclearn.metrics import nppe
+from cclearn.systems import make_point_on_surface, make_toy
+
+
+def _quiet_fit(estimator, *arrays):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the warnings are not what is tested here
+        return estimator.fit(*arrays)
+
+
+@pytest.fixture(scope="module")
+def plane_in_r4():
+    """One plane in R^4 (S = 1, three free directions), 30 trajectories, noise-free."""
+    return make_point_on_surface(30, 4, n_constraints=1, random_state=0)
+
+
+def test_auto_keeps_one_row_on_a_plane_where_eq_7_rows_keep_two(plane_in_r4):
+    """With step 1's ũ_ns, a row of eq. (7) may tilt (any row orthogonal to ũ_ns(x) at
+    each x zeroes it) and leave task variation that eq. (9) keeps a second row for."""
+    data = plane_in_r4
+    fits = {
+        objective: _quiet_fit(
+            ProjectionLearner(n_basis=20, objective=objective, random_state=0), data.X, data.U
+        )
+        for objective in ("ns", "auto")
+    }
+    assert fits["ns"].n_constraints_ == 2  # the over-count of the default rows
+    auto = fits["auto"]
+    assert auto.n_constraints_ == 1
+    assert auto.constraint_.row_objective_ == "combined"
+    error = {name: nppe(data.N, fit.predict_projection(data.X), data.Pi, data.U)
+             for name, fit in fits.items()}  # fmt: skip
+    assert error["auto"] < 0.01 < 0.1 < error["ns"]
+
+
+def test_auto_returns_the_rows_of_eq_7_bit_for_bit_where_S_is_q_minus_1():
+    """Two planes in R^3: one free direction, where eq. (7) pins the rows (and eq. (9)'s
+    rows, fitted on the same true components, are worse)."""
+    data = make_point_on_surface(30, 3, n_constraints=2, random_state=0)
+    arrays = (data.X, data.U_ns, data.U_ts)
+    fits = {
+        objective: _quiet_fit(
+            ConstraintModel(n_basis=20, objective=objective, random_state=0), *arrays
+        )  # fmt: skip
+        for objective in ("ns", "combined", "auto")
+    }
+    auto, ns = fits["auto"], fits["ns"]
+    assert auto.n_constraints_ == ns.n_constraints_ == 2
+    assert auto.row_objective_ == "ns"
+    np.testing.assert_array_equal(auto.weights_, ns.weights_)
+    np.testing.assert_array_equal(auto.frames_, ns.frames_)
+    # both runs are counted
+    assert auto.n_iter_ > ns.n_iter_
+    error = {name: nppe(data.N, fit.predict_projection(data.X), data.Pi, data.U)
+             for name, fit in fits.items()}  # fmt: skip
+    assert error["auto"] == error["ns"] < 1e-8 < error["combined"]
+
+
+@pytest.mark.parametrize(
+    "case",
+    ["two actions", "no task part", "constant rows"],
+)
+def test_auto_is_eq_7_alone_where_one_run_decides(case, plane_in_r4):
+    """Q = 2 (eq. (7) pins the only row), data without ũ_ts (no eq. (9) to fit with) and
+    constant rows (eq. (7) pins a constant row): one run, the default's, bit for bit."""
+    if case == "two actions":
+        data = make_toy(150, "limit_cycle", random_state=0)
+        arrays, params = (data.X, data.U_ns, data.U_ts), {"n_basis": 16}
+    elif case == "no task part":
+        data = plane_in_r4
+        arrays, params = (data.X, data.U_ns), {"n_basis": 20}
+    else:
+        data = plane_in_r4
+        arrays, params = (data.X, data.U_ns, data.U_ts), {"kind": "state_independent"}
+    ns = _quiet_fit(ConstraintModel(objective="ns", random_state=0, **params), *arrays)
+    auto = _quiet_fit(ConstraintModel(objective="auto", random_state=0, **params), *arrays)
+    assert auto.row_objective_ == "ns"
+    assert auto.n_iter_ == ns.n_iter_
+    np.testing.assert_array_equal(auto.weights_, ns.weights_)
+    assert auto.n_constraints_ == ns.n_constraints_
+
+
+@pytest.mark.parametrize(("n_constraints", "expected"), [(1, "combined"), (3, "ns")])
+def test_auto_with_a_fixed_S_takes_the_objective_that_S_calls_for(
+    plane_in_r4, n_constraints, expected
+):
+    data = plane_in_r4
+    arrays = (data.X, data.U_ns, data.U_ts)
+    auto = ConstraintModel(n_basis=20, objective="auto", n_constraints=n_constraints,
+                           random_state=0).fit(*arrays)  # fmt: skip
+    same = ConstraintModel(n_basis=20, objective=expected, n_constraints=n_constraints,
+                           random_state=0).fit(*arrays)  # fmt: skip
+    assert auto.row_objective_ == expected
+    assert auto.n_iter_ == same.n_iter_
+    np.testing.assert_array_equal(auto.weights_, same.weights_)
+
+
+def test_row_objective_is_saved_and_old_files_get_their_objective(plane_in_r4, tmp_path):
+    data = plane_in_r4
+    model = ConstraintModel(n_basis=20, objective="auto", n_constraints=1, random_state=0)
+    model.fit(data.X, data.U_ns, data.U_ts)
+    save(model, tmp_path / "auto.npz")
+    loaded = load(tmp_path / "auto.npz")
+    assert loaded.objective == "auto" and loaded.row_objective_ == "combined"
+    np.testing.assert_array_equal(loaded.predict_projection(data.X),
+                                  model.predict_projection(data.X))  # fmt: skip
+    # a file written before objective="auto" existed: its rows used its objective
+    old = Path(__file__).resolve().parent / "data" / "models" / "constraint_state_dependent.npz"
+    assert (
+        "row_objective_" not in np.load(old, allow_pickle=False)["__metadata__"].tobytes().decode()
+    )
+    assert load(old).row_objective_ == load(old).objective == "ns"
+
+
+def test_eq_9_without_a_task_part_is_eq_7(plane_in_r4):
+    """Without ũ_ts the task terms are zero: "combined" fits the rows of "ns" (it raised
+    an einsum error before)."""
+    data = plane_in_r4
+    fits = [
+        _quiet_fit(
+            ConstraintModel(n_basis=20, objective=objective, random_state=0), data.X, data.U_ns
+        )  # fmt: skip
+        for objective in ("ns", "combined")
+    ]
+    np.testing.assert_array_equal(fits[0].weights_, fits[1].weights_)
+
+
+def test_auto_is_a_valid_objective_and_others_are_not():
+    with pytest.raises(ValueError, match="objective must be one of"):
+        ConstraintModel(objective="automatic").fit(np.zeros((20, 2)), np.ones((20, 2)))
