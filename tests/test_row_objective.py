@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import outputs_by_thread_count
 
 from cclearn import ConstraintModel, ProjectionLearner, load, save
 from cclearn.metrics import nppe
@@ -134,6 +135,23 @@ def test_eq_9_without_a_task_part_is_eq_7(plane_in_r4):
         for objective in ("ns", "combined")
     ]
     np.testing.assert_array_equal(fits[0].weights_, fits[1].weights_)
+
+
+_THREAD_SCRIPT = """
+import sys, warnings
+warnings.simplefilter("ignore")
+from cclearn import ProjectionLearner
+from cclearn.systems import make_point_on_surface
+data = make_point_on_surface(12, 4, n_constraints=1, random_state=1)
+model = ProjectionLearner(n_basis=12, objective="auto", random_state=2).fit(data.X, data.U)
+sys.stdout.write(model.constraint_.row_objective_ + str(model.n_constraints_) + ":")
+sys.stdout.write(model.predict_projection(data.X).tobytes().hex())
+"""
+
+
+def test_auto_gives_the_same_model_whatever_the_thread_count():
+    outputs = outputs_by_thread_count(_THREAD_SCRIPT)
+    assert outputs[0] == outputs[1]
 
 
 def test_auto_is_a_valid_objective_and_others_are_not():
