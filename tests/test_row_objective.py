@@ -69,6 +69,24 @@ def test_auto_returns_the_rows_of_eq_7_bit_for_bit_where_S_is_q_minus_1():
 
 
 @pytest.mark.parametrize(
+    ("n_action", "n_constraints", "same_as"), [(4, 1, "combined"), (3, 2, "ns")]
+)
+def test_a_generator_ends_as_the_run_kept_left_it(n_action, n_constraints, same_as):
+    """A Generator given as random_state is threaded on as by the objective whose rows are
+    returned (the run on eq. (9) draws from a copy of it)."""
+    data = make_point_on_surface(20, n_action, n_constraints=n_constraints, random_state=3)
+    arrays = (data.X, data.U_ns, data.U_ts)
+    generators = [np.random.default_rng(7), np.random.default_rng(7)]
+    auto = _quiet_fit(ConstraintModel(n_basis=12, objective="auto",
+                                      random_state=generators[0]), *arrays)  # fmt: skip
+    same = _quiet_fit(ConstraintModel(n_basis=12, objective=same_as,
+                                      random_state=generators[1]), *arrays)  # fmt: skip
+    assert auto.row_objective_ == same_as
+    np.testing.assert_array_equal(auto.weights_, same.weights_)
+    assert generators[0].random() == generators[1].random()
+
+
+@pytest.mark.parametrize(
     "case",
     ["two actions", "no task part", "constant rows"],
 )

@@ -31,9 +31,10 @@ with S = Q − 1 those rows span the constraint, with S < Q − 1 they form a wh
 step 1's ũ_ns, which shrinks where two or more directions are free, then lets the first row
 tilt and leave task variation for eq. (9) to keep more rows
 (``benchmarks/row_objective.py``). The paper's experiments all have S = Q − 1.
-``objective="auto"`` runs Algorithm 1 with rows of eq. (7) and again with rows of eq. (9);
-where the second keeps S ≥ Q − 1 the first is returned (eq. (7) pins those rows, and the
-task terms only add the error of ũ_ts), else the second. Constant kinds, Q = 2, data
+``objective="auto"`` runs Algorithm 1 with rows of eq. (9) and returns them where they leave
+two or more directions free (S < Q − 1); else it runs Algorithm 1 again with rows of
+eq. (7) and returns those (eq. (7) pins them, and the task terms only add the error of
+ũ_ts). Constant kinds, Q = 2, data
 without ũ_ts and a fixed S < Q − 1 or ≥ Q − 1 need one run (:meth:`ConstraintModel._fit_rows`).
 
 Large data: above :data:`FIT_SAMPLES` rows, Algorithm 1 runs on a random
@@ -50,6 +51,7 @@ angles, Jacobian) is the kind object of :mod:`cclearn._kinds`.
 
 from __future__ import annotations
 
+import copy
 import functools
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -342,7 +344,7 @@ default="state_dependent"
         ``"auto"``).
     n_iter_ : int
         Levenberg–Marquardt iterations run in the whole fit (every start and vector, and
-        both runs of Algorithm 1 under ``objective="auto"``).
+        every run of Algorithm 1 under ``objective="auto"``).
     stop_reason_ : str
         Why the final fits of the vectors tried stopped (see
         :func:`~cclearn._optimize.summarise_reasons`): ``"max_iter"`` if any of them hit
@@ -496,7 +498,7 @@ default="state_dependent"
         kept, tried, terms
             Those of :meth:`_algorithm_1` for the returned rows.
         fitted : list of _Vector
-            Every vector fitted in the runs made (one run, or two under ``"auto"``).
+            Every vector fitted in the runs made (one run, or up to two under ``"auto"``).
         """
         objective = self.objective
         pinned = U_ns.shape[1] - 1  # S with one free direction left: eq. (7) pins the rows
@@ -512,12 +514,18 @@ default="state_dependent"
                 kind, design, U_ns, U_ts, rule, n_tries, rng, objective
             )
             return kept, tried, terms, tried
-        # rows of eq. (7) first: where they are returned, they are the default's, bit for bit
+        # rows of eq. (9) first, on a copy of the generator: where they leave one free
+        # direction, the rows of eq. (7) are fitted from the generator as the default
+        # fits them (the same model, bit for bit); the generator ends as the kept run left it
+        first = copy.deepcopy(rng)
+        by_combined = self._algorithm_1(kind, design, U_ns, U_ts, rule, n_tries, first, "combined")
+        if len(by_combined[0]) < pinned:
+            self.row_objective_ = "combined"
+            rng.bit_generator.state = first.bit_generator.state
+            return (*by_combined, by_combined[1])
+        self.row_objective_ = "ns"
         by_ns = self._algorithm_1(kind, design, U_ns, U_ts, rule, n_tries, rng, "ns")
-        by_combined = self._algorithm_1(kind, design, U_ns, U_ts, rule, n_tries, rng, "combined")
-        self.row_objective_ = "ns" if len(by_combined[0]) >= pinned else "combined"
-        chosen = by_ns if self.row_objective_ == "ns" else by_combined
-        return (*chosen, by_ns[1] + by_combined[1])
+        return (*by_ns, by_combined[1] + by_ns[1])
 
     def _algorithm_1(self, kind, design, U_ns, U_ts, rule, n_tries, rng, objective):
         """Algorithm 1 of the paper: fit vectors one at a time while eq. (9) says keep.
