@@ -34,8 +34,8 @@ tilt and leave task variation for eq. (9) to keep more rows
 ``objective="auto"`` runs Algorithm 1 with rows of eq. (9) and returns them where they leave
 two or more directions free (S < Q − 1); else it runs Algorithm 1 again with rows of
 eq. (7) and returns those (eq. (7) pins them, and the task terms only add the error of
-ũ_ts). Constant kinds, Q = 2, data
-without ũ_ts and a fixed S < Q − 1 or ≥ Q − 1 need one run (:meth:`ConstraintModel._fit_rows`).
+ũ_ts). One run is enough for constant kinds, Q = 2, data without ũ_ts, and a fixed S
+(eq. (9) below Q − 1, eq. (7) from Q − 1 on): :meth:`ConstraintModel._fit_rows`.
 
 Large data: above :data:`FIT_SAMPLES` rows, Algorithm 1 runs on a random
 :data:`FIT_SAMPLES` of them (drawn from ``random_state``). The constraint has few
