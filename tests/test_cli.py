@@ -120,6 +120,11 @@ def test_fit_with_a_row_objective(toy, tmp_path):
     refused = run("fit", toy["csv"], "--states", "x0,x1", "--actions", "u0,u1",
                   "--out", tmp_path / "x.npz", "--objective", "both")  # fmt: skip
     assert refused.returncode == 2 and "Traceback" not in refused.stderr
+    closed = run("fit", toy["csv"], "--states", "x0,x1", "--actions", "u0,u1",
+                 "--out", tmp_path / "x.npz", "--objective", "auto",
+                 "--method", "closed_form")  # fmt: skip
+    assert_one_line_error(closed, "--objective auto", "--method closed_form")
+    assert not (tmp_path / "x.npz").exists()
 
 
 def test_fit_in_one_thread_saves_the_same_model_as_on_every_cpu(toy, tmp_path):

@@ -74,9 +74,9 @@ def _constraint_model(
 ):
     """Step 2: fitted alone for actions without a task part (``--no-task-part``), or
     given to the ProjectionLearner (``--linear-features``, which step 2 needs too)."""
-    step2, threads = ConstraintModel, {"n_jobs": jobs, "objective": objective}
-    if method == "closed_form":  # eigen-decompositions: nothing to run in threads or fit
-        step2, threads = ClosedFormConstraint, {}
+    step2, own = ConstraintModel, {"n_jobs": jobs, "objective": objective}
+    if method == "closed_form":  # eigen-decompositions: no threads, no row objective
+        step2, own = ClosedFormConstraint, {}
     return step2(
         kind,
         n_basis,
@@ -84,7 +84,7 @@ def _constraint_model(
         tol=tol,
         linear_features=linear_features,
         random_state=seed,
-        **threads,
+        **own,
     )
 
 
@@ -208,8 +208,8 @@ def _task_weight(value: str) -> float | str:
     show_default=True,
     help="What step 2 fits each constraint row with (ConstraintModel's objective): 'ns' is "
     "eq. (7), the paper's; 'combined' eq. (9); 'auto' eq. (9) where rows that turn with x "
-    "leave two or more free directions, which eq. (7) cannot pin, else eq. (7). Not used "
-    "by --method closed_form.",
+    "leave two or more free directions, which eq. (7) cannot pin, else eq. (7). The "
+    "iterative method's only (not with --method closed_form).",
 )
 @click.option(
     "--jobs",
@@ -266,6 +266,11 @@ def fit(
                 f"--refine-{option} needs a task part to refine against; it does not go "
                 "with --no-task-part."
             )
+    if method == "closed_form" and objective != "ns":
+        raise CliError(
+            f"--objective {objective} chooses what the iterative method fits its rows with; "
+            "it does not go with --method closed_form."
+        )
     X, U = read_columns(data, states, actions, min_rows=2, delimiter=delimiter)
     progress = Progress.for_rows(X.shape[0], quiet, started)
     progress.step(f"read {X.shape[0]} rows from {data}")
