@@ -202,3 +202,16 @@ def test_nested_selection_step_needs_its_jacobian_again(tmp_path):
     assert loaded.constraint.jacobian == arm.jacobian  # the same bound method
     assert loaded.jacobian is None  # the learner's own argument stays unset
     assert_array_equal(loaded.predict_projection(data.X), model.predict_projection(data.X))
+
+
+@pytest.mark.parametrize(
+    "arguments, message",
+    [
+        (dict(objective="auto"), "ClosedFormConstraint has no objective"),
+        (dict(rank_objective="ns"), "ClosedFormConstraint has no rank_objective"),
+    ],
+)
+def test_algorithm_1_objectives_are_refused_with_the_closed_form(toy, arguments, message):
+    """They used to be ignored silently: the closed form has no row objective."""
+    with pytest.raises(ValueError, match=message):
+        ProjectionLearner(method="closed_form", **arguments).fit(toy.X, toy.U)

@@ -500,14 +500,8 @@ default="state_dependent"
         fitted : list of _Vector
             Every vector fitted in the runs made (one run, or up to two under ``"auto"``).
         """
-        objective = self.objective
         pinned = U_ns.shape[1] - 1  # S with one free direction left: eq. (7) pins the rows
-        if objective == "auto":
-            objective = "ns"
-            if U_ts is not None and kind.rows_turn and pinned > 1:
-                objective = None  # decided by the run on eq. (9), below
-                if self.n_constraints is not None:
-                    objective = "ns" if self.n_constraints >= pinned else "combined"
+        objective = self._one_run_objective(kind, U_ts, pinned)
         if objective is not None:
             self.row_objective_ = objective
             kept, tried, terms = self._algorithm_1(
@@ -526,6 +520,17 @@ default="state_dependent"
         self.row_objective_ = "ns"
         by_ns = self._algorithm_1(kind, design, U_ns, U_ts, rule, n_tries, rng, "ns")
         return (*by_ns, by_combined[1] + by_ns[1])
+
+    def _one_run_objective(self, kind, U_ts, pinned: int) -> str | None:
+        """The row objective where one run of Algorithm 1 settles it; None where
+        ``objective="auto"`` needs the run on eq. (9) to decide (module notes)."""
+        if self.objective != "auto":
+            return self.objective
+        if U_ts is None or not kind.rows_turn or pinned <= 1:
+            return "ns"  # no task terms, or rows that eq. (7) pins
+        if self.n_constraints is not None:
+            return "ns" if self.n_constraints >= pinned else "combined"
+        return None
 
     def _algorithm_1(self, kind, design, U_ns, U_ts, rule, n_tries, rng, objective):
         """Algorithm 1 of the paper: fit vectors one at a time while eq. (9) says keep.

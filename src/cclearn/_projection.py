@@ -112,8 +112,9 @@ default="state_dependent"
         constraint; ``None`` uses
         step 1's (chosen) number.
     objective, rank_objective, n_constraints, tol, jacobian
-        Passed to :class:`ConstraintModel` (``objective`` and ``rank_objective`` are not
-        used by the closed form; ``n_constraints``, ``tol`` and ``jacobian`` are).
+        Passed to :class:`ConstraintModel` (``objective`` and ``rank_objective`` other
+        than their defaults are refused with ``method="closed_form"``, which has neither;
+        ``n_constraints``, ``tol`` and ``jacobian`` are passed to it too).
     linear_features : bool, default=False
         Append x to the basis of step 1.
     width_scale : float or sequence of float, default=1.0
@@ -329,6 +330,14 @@ default="state_dependent"
         n_basis = _candidates(null_space.n_basis)[0]
         width_scale = _candidates(null_space.width_scale)[0]
         if method == "closed_form":
+            for argument in ("objective", "rank_objective"):  # Algorithm 1's, not its
+                value, default = getattr(self, argument), self._default(argument)
+                if not _is_default(value, default):
+                    raise ValueError(
+                        f"{argument}={value!r} is for method='iterative' (Algorithm 1): a "
+                        f"ClosedFormConstraint has no {argument}; leave it at its default "
+                        f"{default!r}."
+                    )
             closed_form = ClosedFormConstraint(
                 self.kind,
                 n_basis if self.constraint_basis is None else self.constraint_basis,
