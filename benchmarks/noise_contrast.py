@@ -29,7 +29,8 @@ Groups:
   and 100 trajectories at σ = 0, 0.01, 0.05 and 0.1, and on spheres in R^3 and R^5 (30
   trajectories, σ = 0 and 0.01); it ends with the count of fits flagged ("rows within
   the noise") among those with S right and those with S wrong, per noise level;
-  ``--objective auto`` fits the rows as ``ConstraintModel(objective="auto")`` does;
+  ``--objective`` chooses the rows' objective (default ``"auto"``, the library's;
+  ``--objective ns`` fits them with eq. (7) alone, the paper's);
 * ``sphere``: a point on the unit sphere in R^3 (30 trajectories, noise-free), the
   defaults, whose rows are far from the sphere's normal (the limitations guide);
 * ``toy``: the paper's limit-cycle toy (150 points, the protocol of ``cclearn reproduce
@@ -111,7 +112,7 @@ def fit(X, U, truth=None, **params):
 
 
 def grid_fit(surface, q: int, s_true: int, sigma: float, n_trajectories: int, seed: int,
-             objective: str = "ns"):  # fmt: skip
+             objective: str = "auto"):  # fmt: skip
     """One fit of the ``grid`` group (the defaults, with rows fitted on ``objective``), as
     :func:`fit` returns it (the model reduced to its S, so that it travels back from a
     worker)."""
@@ -159,9 +160,9 @@ def main() -> None:
     parser.add_argument("--jobs", type=int, default=1, help="fits at once (grid only)")
     parser.add_argument(
         "--objective",
-        default="ns",
+        default="auto",
         choices=ROW_OBJECTIVES,
-        help="the rows' objective in the grid (ConstraintModel's objective; default 'ns')",
+        help="the rows' objective in the grid (ConstraintModel's objective; default 'auto')",
     )
     args = parser.parse_args()
     seeds = range(args.seeds)

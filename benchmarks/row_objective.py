@@ -2,8 +2,9 @@
 
 Run on demand:  python benchmarks/row_objective.py [--seeds 3] [--jobs 2]
 
-``ConstraintModel`` fits each row with ``objective`` (default ``"ns"``, eq. (7)
-``learn-n-uns``) and decides S with ``rank_objective`` (default ``"combined"``, eq. (9)).
+``ConstraintModel`` fits each row with ``objective`` (eq. (7) ``learn-n-uns`` is
+``"ns"``, the paper's) and decides S with ``rank_objective`` (default ``"combined"``,
+eq. (9)).
 With two or more free directions step 1's ũ_ns shrinks (the limitations guide), and then
 eq. (7) alone barely pins a row that may turn with x (``kind="state_dependent"``, the
 default): at each x any row orthogonal to ũ_ns(x) zeroes it. A constant row has to be
@@ -11,11 +12,13 @@ orthogonal to ũ_ns(x) at every x at once, which fixes it. So on planes the defa
 first row lands tilted, leaves task variation behind, and eq. (9) keeps more rows
 (``benchmarks/noise_contrast.py --groups grid``).
 
-This benchmark fits, from the same data and seeds, the defaults (``objective="ns"``) and
-``objective="combined"`` (rows fitted with eq. (9) itself) on:
+This benchmark fits, from the same data and seeds, ``objective="ns"``,
+``objective="combined"`` (rows fitted with eq. (9) itself) and ``objective="auto"`` (the
+default, which chooses between them) on:
 
 * planes (``make_point_on_surface``, 30 trajectories, noise-free) with (Q, S) = (4, 1),
-  (5, 2), (7, 3), the default kind; NPPE on the training states;
+  (5, 2), (7, 3), and with one free direction (S = Q − 1) (3, 2), (5, 4), (7, 6), the
+  default kind; NPPE on the training states;
 * the three-link arm (50 training and 50 test trajectories, 100 basis functions), each
   constraint; NPPE on the test trajectories.
 
@@ -35,8 +38,8 @@ from cclearn import ProjectionLearner
 from cclearn.metrics import nppe
 from cclearn.systems import make_arm, make_point_on_surface
 
-PLANES = ((4, 1), (5, 2), (7, 3))
-N_BASIS = {4: 20, 5: 24, 7: 32}
+PLANES = ((4, 1), (5, 2), (7, 3), (3, 2), (5, 4), (7, 6))
+N_BASIS = {3: 16, 4: 20, 5: 24, 7: 32}
 OBJECTIVES = ("ns", "combined", "auto")
 
 

@@ -107,23 +107,24 @@ def test_fit_with_a_task_weight(toy, tmp_path):
 
 
 def test_fit_with_a_row_objective(toy, tmp_path):
-    """--objective reaches step 2; on the toy (Q = 2) "auto" is eq. (7), one run."""
-    model_path = tmp_path / "auto.npz"
-    result = run(
-        "fit", toy["csv"], "--states", "x0,x1", "--actions", "u0,u1", "--out", model_path,
-        "--n-basis", 8, "--objective", "auto",
-    )  # fmt: skip
-    assert result.returncode == 0, result.stderr
-    model = cclearn.load(model_path)
-    assert model.objective == model.constraint_.objective == "auto"
-    assert model.constraint_.row_objective_ == "ns"
+    """--objective reaches step 2 (default "auto", on the toy (Q = 2) eq. (7), one run)."""
+    for objective in ("auto", "combined"):
+        model_path = tmp_path / f"{objective}.npz"
+        result = run(
+            "fit", toy["csv"], "--states", "x0,x1", "--actions", "u0,u1", "--out", model_path,
+            "--n-basis", 8, *(("--objective", objective) if objective != "auto" else ()),
+        )  # fmt: skip
+        assert result.returncode == 0, result.stderr
+        model = cclearn.load(model_path)
+        assert model.objective == model.constraint_.objective == objective
+        assert model.constraint_.row_objective_ == ("ns" if objective == "auto" else objective)
     refused = run("fit", toy["csv"], "--states", "x0,x1", "--actions", "u0,u1",
                   "--out", tmp_path / "x.npz", "--objective", "both")  # fmt: skip
     assert refused.returncode == 2 and "Traceback" not in refused.stderr
     closed = run("fit", toy["csv"], "--states", "x0,x1", "--actions", "u0,u1",
-                 "--out", tmp_path / "x.npz", "--objective", "auto",
+                 "--out", tmp_path / "x.npz", "--objective", "ns",
                  "--method", "closed_form")  # fmt: skip
-    assert_one_line_error(closed, "--objective auto", "--method closed_form")
+    assert_one_line_error(closed, "--objective ns", "--method closed_form")
     assert not (tmp_path / "x.npz").exists()
 
 

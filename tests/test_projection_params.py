@@ -207,7 +207,7 @@ def test_nested_selection_step_needs_its_jacobian_again(tmp_path):
 @pytest.mark.parametrize(
     "arguments, message",
     [
-        (dict(objective="auto"), "ClosedFormConstraint has no objective"),
+        (dict(objective="ns"), "ClosedFormConstraint has no objective"),
         (dict(rank_objective="ns"), "ClosedFormConstraint has no rank_objective"),
     ],
 )

@@ -26,6 +26,20 @@ def plane_in_r4():
     return make_point_on_surface(30, 4, n_constraints=1, random_state=0)
 
 
+@pytest.fixture(scope="module")
+def learnt_plane_in_r4(plane_in_r4):
+    """(X, ũ_ns, ũ_ts) of step 1 on that plane, and the seed of its step 2: the shrunken
+    ũ_ns on which eq. (7)'s rows keep S = 2 and eq. (9)'s S = 1."""
+    data = plane_in_r4
+    learner = _quiet_fit(
+        ProjectionLearner(n_basis=20, objective="ns", refine=False, random_state=0),
+        data.X, data.U,
+    )  # fmt: skip
+    U_ts, U_ns = learner.decompose(data.X, data.U)
+    assert learner.n_constraints_ == 2
+    return (data.X, U_ns, U_ts), learner.constraint_.random_state
+
+
 def test_auto_keeps_one_row_on_a_plane_where_eq_7_rows_keep_two(plane_in_r4):
     """With step 1's ũ_ns, a row of eq. (7) may tilt (any row orthogonal to ũ_ns(x) at
     each x zeroes it) and leave task variation that eq. (9) keeps a second row for."""
@@ -47,7 +61,8 @@ def test_auto_keeps_one_row_on_a_plane_where_eq_7_rows_keep_two(plane_in_r4):
 
 def test_auto_returns_the_rows_of_eq_7_bit_for_bit_where_S_is_q_minus_1():
     """Two planes in R^3: one free direction, where eq. (7) pins the rows (and eq. (9)'s
-    rows, fitted on the same true components, are worse)."""
+    rows, fitted on the same true components, are worse). The task variation moves along
+    both normals, which shows S >= Q - 1 before any fit: one run, eq. (7)'s."""
     data = make_point_on_surface(30, 3, n_constraints=2, random_state=0)
     arrays = (data.X, data.U_ns, data.U_ts)
     fits = {
@@ -61,25 +76,82 @@ def test_auto_returns_the_rows_of_eq_7_bit_for_bit_where_S_is_q_minus_1():
     assert auto.row_objective_ == "ns"
     np.testing.assert_array_equal(auto.weights_, ns.weights_)
     np.testing.assert_array_equal(auto.frames_, ns.frames_)
-    # both runs are counted
-    assert auto.n_iter_ > ns.n_iter_
+    assert auto.n_iter_ == ns.n_iter_  # one run
     error = {name: nppe(data.N, fit.predict_projection(data.X), data.Pi, data.U)
              for name, fit in fits.items()}  # fmt: skip
     assert error["auto"] == error["ns"] < 1e-8 < error["combined"]
 
 
-@pytest.mark.parametrize(
-    ("n_action", "n_constraints", "same_as"), [(4, 1, "combined"), (3, 2, "ns")]
-)
-def test_a_generator_ends_as_the_run_kept_left_it(n_action, n_constraints, same_as):
-    """A Generator given as random_state is threaded on as by the objective whose rows are
-    returned (the run on eq. (9) draws from a copy of it)."""
-    data = make_point_on_surface(20, n_action, n_constraints=n_constraints, random_state=3)
+def test_where_the_task_variation_does_not_settle_it_eq_9_runs_first(monkeypatch):
+    """The same two planes with the lower bound from the task variation taken away: eq.
+    (9)'s rows leave one free direction, so eq. (7)'s are fitted as well and returned, the
+    default's bit for bit, and both runs are counted."""
+    import cclearn._constraints as constraints
+
+    data = make_point_on_surface(30, 3, n_constraints=2, random_state=0)
     arrays = (data.X, data.U_ns, data.U_ts)
+    ns = _quiet_fit(ConstraintModel(n_basis=20, objective="ns", random_state=0), *arrays)
+    monkeypatch.setattr(constraints, "task_span_rank", lambda spectrum: 0)
+    auto = _quiet_fit(ConstraintModel(n_basis=20, objective="auto", random_state=0), *arrays)
+    assert auto.row_objective_ == "ns"
+    np.testing.assert_array_equal(auto.weights_, ns.weights_)
+    assert auto.n_iter_ > ns.n_iter_
+
+
+def test_eq_9_rows_fewer_than_the_task_variation_shows_are_not_kept(
+    monkeypatch, learnt_plane_in_r4
+):
+    """Step 1's components of one plane in R^4: eq. (9)'s one row is kept, unless the
+    task variation showed more constraint directions than that (here forced to 2), when
+    eq. (7)'s rows are."""
+    import cclearn._constraints as constraints
+
+    arrays, seed = learnt_plane_in_r4
+    auto = _quiet_fit(ConstraintModel(n_basis=20, objective="auto", random_state=seed), *arrays)
+    ns = _quiet_fit(ConstraintModel(n_basis=20, objective="ns", random_state=seed), *arrays)
+    assert (auto.row_objective_, auto.n_constraints_, ns.n_constraints_) == ("combined", 1, 2)
+    assert auto.n_iter_ > ns.n_iter_  # both runs are counted
+    monkeypatch.setattr(constraints, "task_span_rank", lambda spectrum: 2)
+    forced = _quiet_fit(
+        ConstraintModel(n_basis=20, objective="auto", random_state=seed), *arrays
+    )  # fmt: skip
+    assert forced.row_objective_ == "ns"
+    np.testing.assert_array_equal(forced.weights_, ns.weights_)
+
+
+def test_where_both_objectives_find_the_same_S_the_rows_of_eq_7_are_kept(plane_in_r4):
+    """The true components of one plane in R^4: both find S = 1, and eq. (7)'s rows are
+    returned, bit for bit."""
+    data = plane_in_r4
+    arrays = (data.X, data.U_ns, data.U_ts)
+    auto = _quiet_fit(ConstraintModel(n_basis=20, objective="auto", random_state=0), *arrays)
+    ns = _quiet_fit(ConstraintModel(n_basis=20, objective="ns", random_state=0), *arrays)
+    combined = _quiet_fit(
+        ConstraintModel(n_basis=20, objective="combined", random_state=0), *arrays
+    )  # fmt: skip
+    assert auto.n_constraints_ == ns.n_constraints_ == combined.n_constraints_ == 1
+    assert auto.row_objective_ == "ns"
+    np.testing.assert_array_equal(auto.weights_, ns.weights_)
+
+
+def test_the_default_objective_is_auto():
+    assert ConstraintModel().objective == ProjectionLearner().objective == "auto"
+
+
+@pytest.mark.parametrize("same_as", ["combined", "ns"])
+def test_a_generator_ends_as_the_run_kept_left_it(same_as, learnt_plane_in_r4):
+    """A Generator given as random_state is threaded on as by the objective whose rows are
+    returned (the run on eq. (9) draws from a copy of it): eq. (9)'s on step 1's
+    components of a plane in R^4, eq. (7)'s on two planes in R^3."""
+    if same_as == "combined":
+        arrays, _ = learnt_plane_in_r4
+    else:
+        data = make_point_on_surface(20, 3, n_constraints=2, random_state=3)
+        arrays = (data.X, data.U_ns, data.U_ts)
     generators = [np.random.default_rng(7), np.random.default_rng(7)]
-    auto = _quiet_fit(ConstraintModel(n_basis=12, objective="auto",
+    auto = _quiet_fit(ConstraintModel(n_basis=20, objective="auto",
                                       random_state=generators[0]), *arrays)  # fmt: skip
-    same = _quiet_fit(ConstraintModel(n_basis=12, objective=same_as,
+    same = _quiet_fit(ConstraintModel(n_basis=20, objective=same_as,
                                       random_state=generators[1]), *arrays)  # fmt: skip
     assert auto.row_objective_ == same_as
     np.testing.assert_array_equal(auto.weights_, same.weights_)
@@ -140,6 +212,19 @@ def test_row_objective_is_saved_and_old_files_get_their_objective(plane_in_r4, t
         "row_objective_" not in np.load(old, allow_pickle=False)["__metadata__"].tobytes().decode()
     )
     assert load(old).row_objective_ == load(old).objective == "ns"
+
+
+def test_task_span_is_recorded_saved_and_absent_where_not_asked(tmp_path):
+    data = make_point_on_surface(30, 3, n_constraints=2, random_state=0)
+    arrays = (data.X, data.U_ns, data.U_ts)
+    model = _quiet_fit(ConstraintModel(n_basis=20, random_state=0), *arrays)
+    assert model.task_span_.shape == (3,) and np.isclose(model.task_span_.sum(), 1.0)
+    save(model, tmp_path / "span.npz")
+    np.testing.assert_array_equal(load(tmp_path / "span.npz").task_span_, model.task_span_)
+    fixed = _quiet_fit(ConstraintModel(n_basis=20, n_constraints=2, random_state=0), *arrays)
+    assert fixed.task_span_ is None
+    old = Path(__file__).resolve().parent / "data" / "models" / "constraint_state_dependent.npz"
+    assert load(old).task_span_ is None
 
 
 def test_eq_9_without_a_task_part_is_eq_7(plane_in_r4):

@@ -47,11 +47,14 @@ def _fit_command(tmp_path, data) -> list[str]:
 def test_the_field_learns_the_normal_of_a_sphere_where_the_angles_cannot(seed):
     """On the true components (S fixed to 1): the field with linear features recovers
     the normal to rounding, the angles miss it even with them (measured NPPE 0.23–0.45
-    here, 0.22–0.78 at 40 trajectories)."""
+    here, 0.22–0.78 at 40 trajectories). The rows are fitted with eq. (7): eq. (9)'s task
+    terms, on the task variation less its smooth part, pull a turning row a little off
+    even on true components (the default "auto" takes them for S = 1 < Q − 1)."""
     train, test = _sphere(seed)
     errors = {}
     for kind in ("vector_field", "state_dependent"):
-        model = ConstraintModel(kind, 16, linear_features=True, n_constraints=1, random_state=seed)
+        model = ConstraintModel(kind, 16, linear_features=True, n_constraints=1,
+                                objective="ns", random_state=seed)  # fmt: skip
         model.fit(train.X, train.U_ns, train.U_ts)
         errors[kind] = metrics.nppe(test.N, model.predict_projection(test.X), test.Pi, test.U)
     assert errors["vector_field"] < 1e-12

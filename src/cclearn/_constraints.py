@@ -31,11 +31,19 @@ with S = Q − 1 those rows span the constraint, with S < Q − 1 they form a wh
 step 1's ũ_ns, which shrinks where two or more directions are free, then lets the first row
 tilt and leave task variation for eq. (9) to keep more rows
 (``benchmarks/row_objective.py``). The paper's experiments all have S = Q − 1.
-``objective="auto"`` runs Algorithm 1 with rows of eq. (9) and returns them where they leave
-two or more directions free (S < Q − 1); else it runs Algorithm 1 again with rows of
-eq. (7) and returns those (eq. (7) pins them, and the task terms only add the error of
-ũ_ts). One run is enough for constant kinds, Q = 2, data without ũ_ts, and a fixed S
-(eq. (9) below Q − 1, eq. (7) from Q − 1 on): :meth:`ConstraintModel._fit_rows`.
+``objective="auto"`` (the default) fits the rows with eq. (7) where the data show
+S ≥ Q − 1: the task variation ũ_ts^⊥ lies in the row space of A(x), and where it moves
+along all directions but one at each state (:func:`~cclearn._step2.task_span_rank`, a
+lower bound on S) one run with eq. (7)'s rows is enough. Otherwise it runs Algorithm 1
+with rows of eq. (9) and with rows of eq. (7), and returns eq. (9)'s where eq. (7)'s
+found another S and eq. (9)'s leave two or more directions free (S < Q − 1), no fewer
+than that bound; else eq. (7)'s. Where both find the same S, eq. (7)'s rows are the more
+precise: ũ_ts^⊥ is in the row space only up to its smooth part, so the task terms pull a
+row that turns with x a little off. One run is also enough for constant kinds, Q = 2,
+data without ũ_ts, and a fixed S (eq. (9) below Q − 1, where eq. (7)'s rows on step 1's
+components tilt; eq. (7) from Q − 1 on): :meth:`ConstraintModel._fit_rows`. Where eq.
+(7)'s rows are returned they are the model of ``objective="ns"``, bit for bit, so the
+paper's experiments (all with S = Q − 1) fit as the paper's Algorithm 1 does.
 
 Large data: above :data:`FIT_SAMPLES` rows, Algorithm 1 runs on a random
 :data:`FIT_SAMPLES` of them (drawn from ``random_state``). The constraint has few
@@ -76,6 +84,8 @@ from ._step2 import (
     ConstraintPredictions,
     check_common_params,
     check_components,
+    task_span_rank,
+    task_span_spectrum,
     varying_task_part,
     warn_if_unidentifiable,
 )
@@ -266,12 +276,13 @@ default="state_dependent"
     n_basis : int, default=16
         Radial basis functions for ``"state_dependent"`` and ``"vector_field"`` (ignored
         otherwise).
-    objective : {"ns", "ts", "combined", "auto"}, default="ns"
+    objective : {"auto", "ns", "ts", "combined"}, default="auto"
         Objective used to fit each vector: eq. (7) ``learn-n-uns`` (the paper's choice in
         Algorithm 1), eq. (8) ``learn-n-uts``, or their sum eq. (9) ``learn-n-with-tasks``.
         ``"auto"`` (not in the paper): eq. (9) where eq. (7) cannot pin rows that turn
         with x (S < Q − 1), eq. (7) where it can (see the module notes); the one used is
-        ``row_objective_``.
+        ``row_objective_``. Where eq. (7) is used, the model is that of ``"ns"``, bit for
+        bit: on the paper's experiments (S = Q − 1) the two agree.
     rank_objective : {"ns", "ts", "combined"}, default="combined"
         Objective whose increase stops Algorithm 1 (the paper's: eq. (9) ``learn-n-with-tasks``).
         ``"ns"`` alone tends to stop too early and ``"ts"`` alone never stops; both are
@@ -342,6 +353,11 @@ default="state_dependent"
     row_objective_ : {"ns", "ts", "combined"}
         The objective the returned rows were fitted with (``objective`` unless it is
         ``"auto"``).
+    task_span_ : ndarray of shape (Q,) or None
+        Where ``objective="auto"`` asked the task variation for a lower bound on S: how it
+        spreads over the local directions, weakest first, as shares of the whole
+        (:func:`~cclearn._step2.task_span_spectrum`; the bound is
+        :func:`~cclearn._step2.task_span_rank` of it), else None.
     n_iter_ : int
         Levenberg–Marquardt iterations run in the whole fit (every start and vector, and
         every run of Algorithm 1 under ``objective="auto"``).
@@ -375,7 +391,7 @@ default="state_dependent"
         kind: str = "state_dependent",
         n_basis: int = 16,
         *,
-        objective: str = "ns",
+        objective: str = "auto",
         rank_objective: str = "combined",
         n_constraints: int | None = None,
         tol: float = 1e-2,
@@ -498,9 +514,10 @@ default="state_dependent"
         kept, tried, terms
             Those of :meth:`_algorithm_1` for the returned rows.
         fitted : list of _Vector
-            Every vector fitted in the runs made (one run, or up to two under ``"auto"``).
+            Every vector fitted in the runs made (one run, or two under ``"auto"``).
         """
         pinned = U_ns.shape[1] - 1  # S with one free direction left: eq. (7) pins the rows
+        self.task_span_ = None
         objective = self._one_run_objective(kind, U_ts, pinned)
         if objective is not None:
             self.row_objective_ = objective
@@ -508,18 +525,34 @@ default="state_dependent"
                 kind, design, U_ns, U_ts, rule, n_tries, rng, objective
             )
             return kept, tried, terms, tried
-        # rows of eq. (9) first, on a copy of the generator: where they leave one free
-        # direction, the rows of eq. (7) are fitted from the generator as the default
-        # fits them (the same model, bit for bit); the generator ends as the kept run left it
+        self.task_span_ = task_span_spectrum(U_ts, design.features)
+        lower = task_span_rank(self.task_span_)
+        if lower >= pinned:
+            # the task variation moves along all directions but one: S >= Q - 1 from the
+            # data alone, and eq. (7) pins the rows (one run, the default's bit for bit)
+            self.row_objective_ = "ns"
+            kept, tried, terms = self._algorithm_1(
+                kind, design, U_ns, U_ts, rule, n_tries, rng, "ns"
+            )
+            return kept, tried, terms, tried
+        # rows of eq. (9) first, on a copy of the generator; the rows of eq. (7) are fitted
+        # from the generator as the default fits them (the same model, bit for bit)
         first = copy.deepcopy(rng)
         by_combined = self._algorithm_1(kind, design, U_ns, U_ts, rule, n_tries, first, "combined")
-        if len(by_combined[0]) < pinned:
+        by_ns = self._algorithm_1(kind, design, U_ns, U_ts, rule, n_tries, rng, "ns")
+        fitted = by_combined[1] + by_ns[1]
+        # eq. (9)'s rows are kept where eq. (7)'s found another S and they leave two or
+        # more directions free, no fewer than the task variation shows; else eq. (7)'s,
+        # which are the more precise where both agree on S (the task variation is the
+        # row space's only up to its smooth part, so eq. (9)'s task terms pull a row that
+        # turns with x a little off). The generator ends as the kept run left it.
+        kept_ns, kept_combined = len(by_ns[0]), len(by_combined[0])
+        if kept_combined != kept_ns and lower <= kept_combined < pinned:
             self.row_objective_ = "combined"
             rng.bit_generator.state = first.bit_generator.state
-            return (*by_combined, by_combined[1])
+            return (*by_combined, fitted)
         self.row_objective_ = "ns"
-        by_ns = self._algorithm_1(kind, design, U_ns, U_ts, rule, n_tries, rng, "ns")
-        return (*by_ns, by_combined[1] + by_ns[1])
+        return (*by_ns, fitted)
 
     def _one_run_objective(self, kind, U_ts, pinned: int) -> str | None:
         """The row objective where one run of Algorithm 1 settles it; None where
@@ -624,6 +657,8 @@ default="state_dependent"
             arrays[prefix + "rank_trace/" + name] = values
         if self.task_contrasts_ is not None:
             arrays[prefix + "task_contrasts"] = self.task_contrasts_
+        if self.task_span_ is not None:
+            arrays[prefix + "task_span"] = self.task_span_
         return {
             "basis": basis_state(self.basis_, prefix + "basis/", arrays),
             "scalars": {
@@ -653,6 +688,9 @@ default="state_dependent"
         }
         # absent from files of versions before it, and where the fit did not weigh rows
         self.task_contrasts_ = arrays.get(prefix + "task_contrasts")
-        if not hasattr(self, "row_objective_"):  # files of versions before it: no "auto"
-            self.row_objective_ = self.objective
+        self.task_span_ = arrays.get(prefix + "task_span")  # absent where none was asked
+        if not hasattr(self, "row_objective_"):  # files of versions before it, which had
+            # no "auto" (a file from before ``objective`` itself gets the default "auto"
+            # here, and its rows were fitted with eq. (7))
+            self.row_objective_ = "ns" if self.objective == "auto" else self.objective
         self.basis_ = basis_from_state(meta["basis"], prefix + "basis/", arrays)

@@ -239,7 +239,7 @@ default="state_dependent"
         n_basis: int = 16,
         *,
         constraint_basis: int | None = None,
-        objective: str = "ns",
+        objective: str = "auto",
         rank_objective: str = "combined",
         n_constraints: int | None = None,
         tol: float = 1e-2,

@@ -2,7 +2,7 @@
 :class:`~cclearn.ClosedFormConstraint`, share besides their kind objects
 (:mod:`cclearn._kinds`): the checks of their common parameters and of the (X, ũ_ns, ũ_ts)
 they are fitted on, their predictions, and the task variation ũ_ts^⊥ with the warning
-raised when it cannot reveal S."""
+raised when it cannot reveal S and the lower bound on S it gives."""
 
 from __future__ import annotations
 
@@ -30,8 +30,12 @@ __all__ = [
     "NO_TASK_VARIATION",
     "ConstraintPredictions",
     "IdentifiabilityWarning",
+    "TASK_SPAN_CONTRAST",
+    "TASK_SPAN_SHARE",
     "check_common_params",
     "check_components",
+    "task_span_spectrum",
+    "task_span_rank",
     "task_variation",
     "varying_task_part",
     "warn_if_unidentifiable",
@@ -216,6 +220,72 @@ def task_variation(features: NDArray[np.float64], U_ts: NDArray[np.float64]) -> 
     """
     basis = column_space(features)
     return U_ts - basis @ (basis.T @ U_ts)
+
+
+#: :func:`task_span_rank`: the share of the task variation that a local direction must
+#: carry to count. Measured with ``benchmarks/task_span.py`` for the second-weakest
+#: direction: at least 0.015 on the arm of Table 2 (S = Q − 1, 50 trials of each
+#: constraint); on noise-free planes with S < Q − 1, where it holds only step 1's error,
+#: at most 0.001.
+TASK_SPAN_SHARE = 0.005
+
+#: :func:`task_span_rank`: how many times the weakest direction's share a direction must
+#: carry to count. Noise moves along every direction alike: on noisy planes with
+#: S < Q − 1 the second-weakest carried at most 2.0 times the weakest; on the arm, at
+#: least 7.9 times (``benchmarks/task_span.py``).
+TASK_SPAN_CONTRAST = 4.0
+
+
+def task_span_spectrum(
+    variation: NDArray[np.float64], features: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """How the task variation spreads over directions at each state, summed over samples.
+
+    The task variation v = ũ_ts^⊥ lies in the row space of A(x), so its second moment at a
+    state, M(x) = E[v vᵀ | x], has rank at most S. M(x) is estimated by least squares of
+    the outer products v_n v_nᵀ on the smooth functions ``features`` (vectorised over
+    samples); its eigenvalues at each training state, clipped at zero and sorted in
+    ascending order, are summed over the samples and divided by their total.
+
+    Parameters
+    ----------
+    variation : ndarray of shape (n_samples, n_action)
+        ũ_ts^⊥ (:func:`task_variation`).
+    features : ndarray of shape (n_samples, n_features)
+        Smooth functions of the states (e.g. RBFs).
+
+    Returns
+    -------
+    ndarray of shape (n_action,)
+        Shares of the task variation, weakest local direction first (zeros where there is
+        no variation).
+    """
+    n_samples, n_action = variation.shape
+    with single_threaded_blas():
+        basis = column_space(features)
+        outer = (variation[:, :, None] * variation[:, None, :]).reshape(n_samples, -1)
+        moment = (basis @ (basis.T @ outer)).reshape(n_samples, n_action, n_action)
+        eigenvalues = np.linalg.eigvalsh(0.5 * (moment + moment.transpose(0, 2, 1)))
+    totals = np.clip(eigenvalues, 0.0, None).sum(axis=0)
+    whole = float(totals.sum())
+    return totals / whole if whole > 0 else totals
+
+
+def task_span_rank(spectrum: NDArray[np.float64]) -> int:
+    """A lower bound on S from the task variation: the local directions it moves along.
+
+    ũ_ts^⊥ lies in the row space of A(x), so every direction of ``spectrum`` (of
+    :func:`task_span_spectrum`) that carries task variation is a constraint direction.
+    A direction counts where its share is at least :data:`TASK_SPAN_SHARE` and
+    :data:`TASK_SPAN_CONTRAST` times the weakest direction's (noise moves along every
+    direction alike). The weakest direction never counts, so the bound is at most Q − 1.
+    Smoothing over states where the rows turn can make a few rows look like more (on a
+    sphere in R^5, 3 directions for its one row), so this is a check, not an estimate.
+    """
+    if spectrum.size < 2:
+        return 0
+    floor = max(TASK_SPAN_SHARE, TASK_SPAN_CONTRAST * float(spectrum[0]))
+    return int(np.count_nonzero(spectrum[1:] >= floor))
 
 
 def warn_if_unidentifiable(

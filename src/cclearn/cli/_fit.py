@@ -70,7 +70,7 @@ def _constraint_model(
     seed,
     linear_features=False,
     jobs=None,
-    objective="ns",
+    objective="auto",
 ):
     """Step 2: fitted alone for actions without a task part (``--no-task-part``), or
     given to the ProjectionLearner (``--linear-features``, which step 2 needs too)."""
@@ -203,8 +203,8 @@ def _task_weight(value: str) -> float | str:
 )
 @click.option(
     "--objective",
-    type=click.Choice(["ns", "combined", "auto"]),
-    default="ns",
+    type=click.Choice(["auto", "ns", "combined"]),
+    default="auto",
     show_default=True,
     help="What step 2 fits each constraint row with (ConstraintModel's objective): 'ns' is "
     "eq. (7), the paper's; 'combined' eq. (9); 'auto' eq. (9) where rows that turn with x "
@@ -266,7 +266,7 @@ def fit(
                 f"--refine-{option} needs a task part to refine against; it does not go "
                 "with --no-task-part."
             )
-    if method == "closed_form" and objective != "ns":
+    if method == "closed_form" and objective != "auto":
         raise CliError(
             f"--objective {objective} chooses what the iterative method fits its rows with; "
             "it does not go with --method closed_form."

@@ -14,6 +14,11 @@ refinement.
 "Learn Λ, refined" is what ``ProjectionLearner("selection", refine="rank")`` does, on the
 same step 1: step 2 with all six rows, then S and Λ chosen by the refinement
 (:func:`cclearn._refine.refine_rank`), which asks Ñ u, not step 1's ũ_ns, to be smooth.
+
+"Learn α" fits its rows with eq. (7), as the paper's Algorithm 1 does
+(``objective="ns"``, :data:`ALPHA_OBJECTIVE`). The library's default ``objective="auto"``
+would fit them with eq. (9) here, where S < Q − 1 leaves rows that eq. (7) cannot pin;
+the published results have not been regenerated with it (a 50-trial run takes 2.5 h).
 """
 
 from __future__ import annotations
@@ -50,7 +55,17 @@ from ._common import (
     write_text,
 )
 
-__all__ = ["ARMS", "CONSTRAINTS", "GOAL", "LAMBDA_TOL", "METHODS", "NAME", "lwr_trial", "run"]
+__all__ = [
+    "ALPHA_OBJECTIVE",
+    "ARMS",
+    "CONSTRAINTS",
+    "GOAL",
+    "LAMBDA_TOL",
+    "METHODS",
+    "NAME",
+    "lwr_trial",
+    "run",
+]
 
 NAME = "lwr"
 CONSTRAINTS = tuple(SEVEN_DOF_CONSTRAINTS)
@@ -74,6 +89,8 @@ LAMBDA_TOL = 3e-3
 #: (:func:`cclearn._null_space.choose_task_weight`; measured with
 #: ``benchmarks/auto_task_weight.py``).
 TASK_WEIGHT = "auto"
+#: Learn α's row objective: eq. (7), the paper's (see the module notes).
+ALPHA_OBJECTIVE = "ns"
 #: The goal of the issue: S right in this share of trials, learn-Λ NPPE below this value
 #: (checked on cclearn's learn Λ, ``"lambda_refined"``, and on the paper's, ``"lambda"``).
 GOAL = {"s_right": 0.98, "nppe": 1e-3}
@@ -131,6 +148,7 @@ def lwr_trial(
     alpha = ProjectionLearner(
         kind="state_dependent",
         n_basis=n_basis,
+        objective=ALPHA_OBJECTIVE,
         task_weight=task_weight,
         constraint_basis=constraint_basis,
         random_state=model_seed,
