@@ -224,15 +224,15 @@ def task_variation(features: NDArray[np.float64], U_ts: NDArray[np.float64]) -> 
 
 #: :func:`task_span_rank`: the share of the task variation that a local direction must
 #: carry to count. Measured with ``benchmarks/task_span.py`` for the second-weakest
-#: direction: at least 0.015 on the arm of Table 2 (S = Q − 1, 50 trials of each
+#: direction: at least 0.015 on the arm of Table 2 (S = Q − 1, 20 trials of each
 #: constraint); on noise-free planes with S < Q − 1, where it holds only step 1's error,
-#: at most 0.001.
+#: at most 0.00089.
 TASK_SPAN_SHARE = 0.005
 
 #: :func:`task_span_rank`: how many times the weakest direction's share a direction must
-#: carry to count. Noise moves along every direction alike: on noisy planes with
-#: S < Q − 1 the second-weakest carried at most 2.0 times the weakest; on the arm, at
-#: least 7.9 times (``benchmarks/task_span.py``).
+#: carry to count. Noise moves along every direction alike: on planes with S < Q − 1 and
+#: noise of σ = 0.05 the second-weakest carried at most 3.0 times the weakest; on the
+#: arm, at least 7.9 times (``benchmarks/task_span.py``).
 TASK_SPAN_CONTRAST = 4.0
 
 
