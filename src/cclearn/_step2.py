@@ -34,8 +34,8 @@ __all__ = [
     "TASK_SPAN_SHARE",
     "check_common_params",
     "check_components",
-    "task_span_spectrum",
     "task_span_rank",
+    "task_span_spectrum",
     "task_variation",
     "varying_task_part",
     "warn_if_unidentifiable",
@@ -241,8 +241,9 @@ def task_span_spectrum(
 ) -> NDArray[np.float64]:
     """How the task variation spreads over directions at each state, summed over samples.
 
-    The task variation v = ũ_ts^⊥ lies in the row space of A(x), so its second moment at a
-    state, M(x) = E[v vᵀ | x], has rank at most S. M(x) is estimated by least squares of
+    The task variation v = ũ_ts^⊥ lies in the row space of A(x) (up to its smooth part,
+    where the rows turn with x), so its second moment at a state, M(x) = E[v vᵀ | x], has
+    rank at most S. M(x) is estimated by least squares of
     the outer products v_n v_nᵀ on the smooth functions ``features`` (vectorised over
     samples); its eigenvalues at each training state, clipped at zero and sorted in
     ascending order, are summed over the samples and divided by their total.
