@@ -519,20 +519,17 @@ default="state_dependent"
         pinned = U_ns.shape[1] - 1  # S with one free direction left: eq. (7) pins the rows
         self.task_span_ = None
         objective = self._one_run_objective(kind, U_ts, pinned)
+        if objective is None:
+            self.task_span_ = task_span_spectrum(U_ts, design.features)
+            lower = task_span_rank(self.task_span_)
+            if lower >= pinned:
+                # the task variation moves along all directions but one: S >= Q - 1 from
+                # the data alone, and eq. (7) pins the rows (one run, the default's)
+                objective = "ns"
         if objective is not None:
             self.row_objective_ = objective
             kept, tried, terms = self._algorithm_1(
                 kind, design, U_ns, U_ts, rule, n_tries, rng, objective
-            )
-            return kept, tried, terms, tried
-        self.task_span_ = task_span_spectrum(U_ts, design.features)
-        lower = task_span_rank(self.task_span_)
-        if lower >= pinned:
-            # the task variation moves along all directions but one: S >= Q - 1 from the
-            # data alone, and eq. (7) pins the rows (one run, the default's bit for bit)
-            self.row_objective_ = "ns"
-            kept, tried, terms = self._algorithm_1(
-                kind, design, U_ns, U_ts, rule, n_tries, rng, "ns"
             )
             return kept, tried, terms, tried
         # rows of eq. (9) first, on a copy of the generator; the rows of eq. (7) are fitted
