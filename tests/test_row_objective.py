@@ -98,25 +98,66 @@ def test_where_the_task_variation_does_not_settle_it_eq_9_runs_first(monkeypatch
     assert auto.n_iter_ > ns.n_iter_
 
 
-def test_eq_9_rows_fewer_than_the_task_variation_shows_are_not_kept(
-    monkeypatch, learnt_plane_in_r4
-):
-    """Step 1's components of one plane in R^4: eq. (9)'s one row is kept, unless the
-    task variation showed more constraint directions than that (here forced to 2), when
-    eq. (7)'s rows are."""
+def test_eq_9_rows_fewer_than_the_task_variation_shows_are_refused_at_q_minus_1():
+    """Five planes in R^6 (S = Q − 1), 20 trajectories: the weakest task direction is too
+    weak for the check (bound 4), so both runs are made. Eq. (9)'s rows keep 3, fewer than
+    the bound, where eq. (7)'s keep 5 and leave one free direction: eq. (7)'s are
+    returned, the default's bit for bit."""
+    from cclearn._step2 import task_span_rank
+
+    data = make_point_on_surface(20, 6, n_constraints=5, random_state=0)
+    arrays = (data.X, data.U_ns, data.U_ts)
+    fits = {
+        objective: _quiet_fit(
+            ConstraintModel(n_basis=20, objective=objective, random_state=0), *arrays
+        )  # fmt: skip
+        for objective in ("ns", "combined", "auto")
+    }
+    auto, ns = fits["auto"], fits["ns"]
+    assert task_span_rank(auto.task_span_) == 4
+    assert (ns.n_constraints_, fits["combined"].n_constraints_) == (5, 3)
+    assert (auto.row_objective_, auto.n_constraints_) == ("ns", 5)
+    np.testing.assert_array_equal(auto.weights_, ns.weights_)
+    assert auto.n_iter_ > ns.n_iter_  # both runs are counted
+
+
+def test_below_q_minus_1_the_bound_does_not_refuse_eq_9_rows(monkeypatch, learnt_plane_in_r4):
+    """Step 1's components of one plane in R^4: eq. (7)'s rows keep 2 of 3 possible, so
+    they leave two directions free, and eq. (9)'s one row is kept even where the task
+    variation is made to show 2 directions (step 1's error can pass for one there)."""
     import cclearn._constraints as constraints
 
     arrays, seed = learnt_plane_in_r4
-    auto = _quiet_fit(ConstraintModel(n_basis=20, objective="auto", random_state=seed), *arrays)
     ns = _quiet_fit(ConstraintModel(n_basis=20, objective="ns", random_state=seed), *arrays)
-    assert (auto.row_objective_, auto.n_constraints_, ns.n_constraints_) == ("combined", 1, 2)
-    assert auto.n_iter_ > ns.n_iter_  # both runs are counted
-    monkeypatch.setattr(constraints, "task_span_rank", lambda spectrum: 2)
-    forced = _quiet_fit(
-        ConstraintModel(n_basis=20, objective="auto", random_state=seed), *arrays
-    )  # fmt: skip
-    assert forced.row_objective_ == "ns"
-    np.testing.assert_array_equal(forced.weights_, ns.weights_)
+    assert ns.n_constraints_ == 2
+    for bound in (None, 2):
+        if bound is not None:
+            monkeypatch.setattr(constraints, "task_span_rank", lambda spectrum, bound=bound: bound)
+        auto = _quiet_fit(
+            ConstraintModel(n_basis=20, objective="auto", random_state=seed), *arrays
+        )  # fmt: skip
+        assert (auto.row_objective_, auto.n_constraints_) == ("combined", 1)
+        assert auto.n_iter_ > ns.n_iter_  # both runs are counted
+
+
+@pytest.mark.parametrize(
+    ("kept_ns", "kept_combined", "lower", "pinned", "expected"),
+    [
+        (2, 1, 0, 3, True),  # eq. (7)'s over-count below Q - 1
+        (2, 1, 2, 3, True),  # the bound is not asked below Q - 1
+        (3, 1, 1, 4, True),
+        (5, 3, 4, 5, False),  # at Q - 1, eq. (9)'s fewer than the bound
+        (5, 4, 4, 5, True),  # at Q - 1, eq. (9)'s no fewer than the bound
+        (6, 4, 5, 6, False),
+        (2, 2, 0, 3, False),  # the same S: eq. (7)'s, the more precise
+        (1, 2, 0, 3, True),  # eq. (9)'s more rows, still two directions free
+        (1, 3, 0, 3, False),  # eq. (9)'s leave one free direction
+    ],
+)
+def test_when_auto_keeps_the_rows_of_eq_9(kept_ns, kept_combined, lower, pinned, expected):
+    from cclearn._constraints import _keeps_eq_9_rows
+
+    assert _keeps_eq_9_rows(kept_ns, kept_combined, lower, pinned) is expected
 
 
 def test_where_both_objectives_find_the_same_S_the_rows_of_eq_7_are_kept(plane_in_r4):

@@ -36,8 +36,9 @@ S ≥ Q − 1: the task variation ũ_ts^⊥ lies in the row space of A(x), and w
 along all directions but one at each state (:func:`~cclearn._step2.task_span_rank`, a
 lower bound on S) one run with eq. (7)'s rows is enough. Otherwise it runs Algorithm 1
 with rows of eq. (9) and with rows of eq. (7), and returns eq. (9)'s where eq. (7)'s
-found another S and eq. (9)'s leave two or more directions free (S < Q − 1), no fewer
-than that bound; else eq. (7)'s. Where both find the same S, eq. (7)'s rows are the more
+found another S and eq. (9)'s leave two or more directions free (S < Q − 1), and, where
+eq. (7)'s left one free direction, no fewer than that bound; else eq. (7)'s
+(:func:`_keeps_eq_9_rows`). Where both find the same S, eq. (7)'s rows are the more
 precise: ũ_ts^⊥ is in the row space only up to its smooth part, so the task terms pull a
 row that turns with x a little off. One run is also enough for constant kinds, Q = 2,
 data without ũ_ts, and a fixed S (eq. (9) below Q − 1, where eq. (7)'s rows on step 1's
@@ -153,6 +154,32 @@ class _Vector:
 
 def _take(array: NDArray | None, rows) -> NDArray | None:
     return None if array is None else array[rows]
+
+
+def _keeps_eq_9_rows(kept_ns: int, kept_combined: int, lower: int, pinned: int) -> bool:
+    """Whether ``objective="auto"`` returns the rows of eq. (9) after both runs.
+
+    Parameters
+    ----------
+    kept_ns, kept_combined : int
+        S found with the rows of eq. (7) and with those of eq. (9).
+    lower : int
+        The lower bound on S from the task variation (:func:`task_span_rank`).
+    pinned : int
+        Q − 1, the S at which eq. (7) pins the rows.
+
+    Eq. (9)'s rows are returned where eq. (7)'s found another S and eq. (9)'s leave two
+    or more directions free; else eq. (7)'s, the more precise where both agree on S
+    (ũ_ts^⊥ is in the row space only up to its smooth part, so eq. (9)'s task terms pull a
+    row that turns with x a little off). The bound refuses eq. (9)'s rows only where eq.
+    (7)'s leave one free direction: there eq. (9)'s under-count where a task direction is
+    weak (planes in R^7 with S = 6 kept 4), while below Q − 1 step 1's error can pass the
+    bound's threshold as a task direction (planes in R^5 with S = 1 gave bound 2), and eq.
+    (7)'s rows, which over-count there, are no better evidence.
+    """
+    if kept_combined == kept_ns or kept_combined >= pinned:
+        return False
+    return kept_ns < pinned or kept_combined >= lower
 
 
 def _vector_problem(vector_map, features, U_ns, W_ts, objective, weights):
@@ -538,13 +565,8 @@ default="state_dependent"
         by_combined = self._algorithm_1(kind, design, U_ns, U_ts, rule, n_tries, first, "combined")
         by_ns = self._algorithm_1(kind, design, U_ns, U_ts, rule, n_tries, rng, "ns")
         fitted = by_combined[1] + by_ns[1]
-        # eq. (9)'s rows are kept where eq. (7)'s found another S and they leave two or
-        # more directions free, no fewer than the task variation shows; else eq. (7)'s,
-        # which are the more precise where both agree on S (the task variation is the
-        # row space's only up to its smooth part, so eq. (9)'s task terms pull a row that
-        # turns with x a little off). The generator ends as the kept run left it.
-        kept_ns, kept_combined = len(by_ns[0]), len(by_combined[0])
-        if kept_combined != kept_ns and lower <= kept_combined < pinned:
+        # the generator ends as the kept run left it
+        if _keeps_eq_9_rows(len(by_ns[0]), len(by_combined[0]), lower, pinned):
             self.row_objective_ = "combined"
             rng.bit_generator.state = first.bit_generator.state
             return (*by_combined, fitted)
