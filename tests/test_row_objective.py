@@ -121,30 +121,32 @@ def test_eq_9_rows_fewer_than_the_task_variation_shows_are_refused_at_q_minus_1(
     assert auto.n_iter_ > ns.n_iter_  # both runs are counted
 
 
-def test_below_q_minus_1_the_bound_does_not_refuse_eq_9_rows(monkeypatch, learnt_plane_in_r4):
-    """Step 1's components of one plane in R^4: eq. (7)'s rows keep 2 of 3 possible, so
-    they leave two directions free, and eq. (9)'s one row is kept even where the task
-    variation is made to show 2 directions (step 1's error can pass for one there)."""
+def test_eq_9_rows_fewer_than_the_task_variation_shows_are_refused_below_q_minus_1(
+    monkeypatch, learnt_plane_in_r4
+):
+    """Step 1's components of one plane in R^4: eq. (9)'s one row is kept, unless the
+    task variation showed more constraint directions than that (here forced to 2), when
+    eq. (7)'s rows are, though they leave two directions free."""
     import cclearn._constraints as constraints
 
     arrays, seed = learnt_plane_in_r4
+    auto = _quiet_fit(ConstraintModel(n_basis=20, objective="auto", random_state=seed), *arrays)
     ns = _quiet_fit(ConstraintModel(n_basis=20, objective="ns", random_state=seed), *arrays)
-    assert ns.n_constraints_ == 2
-    for bound in (None, 2):
-        if bound is not None:
-            monkeypatch.setattr(constraints, "task_span_rank", lambda spectrum, bound=bound: bound)
-        auto = _quiet_fit(
-            ConstraintModel(n_basis=20, objective="auto", random_state=seed), *arrays
-        )  # fmt: skip
-        assert (auto.row_objective_, auto.n_constraints_) == ("combined", 1)
-        assert auto.n_iter_ > ns.n_iter_  # both runs are counted
+    assert (auto.row_objective_, auto.n_constraints_, ns.n_constraints_) == ("combined", 1, 2)
+    assert auto.n_iter_ > ns.n_iter_  # both runs are counted
+    monkeypatch.setattr(constraints, "task_span_rank", lambda spectrum: 2)
+    forced = _quiet_fit(
+        ConstraintModel(n_basis=20, objective="auto", random_state=seed), *arrays
+    )  # fmt: skip
+    assert forced.row_objective_ == "ns"
+    np.testing.assert_array_equal(forced.weights_, ns.weights_)
 
 
 @pytest.mark.parametrize(
     ("kept_ns", "kept_combined", "lower", "pinned", "expected"),
     [
         (2, 1, 0, 3, True),  # eq. (7)'s over-count below Q - 1
-        (2, 1, 2, 3, True),  # the bound is not asked below Q - 1
+        (2, 1, 2, 3, False),  # eq. (9)'s fewer than the bound, below Q - 1 too
         (3, 1, 1, 4, True),
         (5, 3, 4, 5, False),  # at Q - 1, eq. (9)'s fewer than the bound
         (5, 4, 4, 5, True),  # at Q - 1, eq. (9)'s no fewer than the bound

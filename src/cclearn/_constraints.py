@@ -36,13 +36,13 @@ S ≥ Q − 1: the task variation ũ_ts^⊥ lies in the row space of A(x), and w
 along all directions but one at each state (:func:`~cclearn._step2.task_span_rank`, a
 lower bound on S) one run with eq. (7)'s rows is enough. Otherwise it runs Algorithm 1
 with rows of eq. (9) and with rows of eq. (7), and returns eq. (9)'s where eq. (7)'s
-found another S and eq. (9)'s leave two or more directions free (S < Q − 1), and, where
-eq. (7)'s left one free direction, no fewer than that bound; else eq. (7)'s
-(:func:`_keeps_eq_9_rows`). Where both find the same S, eq. (7)'s rows are the more
-precise: ũ_ts^⊥ is in the row space only up to its smooth part, so the task terms pull a
-row that turns with x a little off. One run is also enough for constant kinds, Q = 2,
-data without ũ_ts, and a fixed S (eq. (9) below Q − 1, where eq. (7)'s rows on step 1's
-components tilt; eq. (7) from Q − 1 on): :meth:`ConstraintModel._fit_rows`. Where eq.
+found another S and eq. (9)'s leave two or more directions free (S < Q − 1), no fewer
+than that bound; else eq. (7)'s (:func:`_keeps_eq_9_rows`). Where both find the same S,
+eq. (7)'s rows are the more precise: ũ_ts^⊥ is in the row space only up to its smooth
+part, so the task terms pull a row that turns with x a little off. One run is also
+enough for constant kinds, Q = 2, data without ũ_ts, and a fixed S (eq. (9) below Q − 1,
+where eq. (7)'s rows on step 1's components tilt; eq. (7) from Q − 1 on):
+:meth:`ConstraintModel._fit_rows`. Where eq.
 (7)'s rows are returned they are the model of ``objective="ns"``, bit for bit, so the
 paper's experiments (all with S = Q − 1) fit as the paper's Algorithm 1 does.
 
@@ -168,18 +168,19 @@ def _keeps_eq_9_rows(kept_ns: int, kept_combined: int, lower: int, pinned: int) 
     pinned : int
         Q − 1, the S at which eq. (7) pins the rows.
 
-    Eq. (9)'s rows are returned where eq. (7)'s found another S and eq. (9)'s leave two
-    or more directions free; else eq. (7)'s, the more precise where both agree on S
-    (ũ_ts^⊥ is in the row space only up to its smooth part, so eq. (9)'s task terms pull a
-    row that turns with x a little off). The bound refuses eq. (9)'s rows only where eq.
-    (7)'s leave one free direction: there eq. (9)'s under-count where a task direction is
-    weak (planes in R^7 with S = 6 kept 4), while below Q − 1 step 1's error can pass the
-    bound's threshold as a task direction (planes in R^5 with S = 1 gave bound 2), and eq.
-    (7)'s rows, which over-count there, are no better evidence.
+    Eq. (9)'s rows are returned where eq. (7)'s found another S, eq. (9)'s leave two or
+    more directions free, and they are no fewer than the bound; else eq. (7)'s, the more
+    precise where both agree on S (ũ_ts^⊥ is in the row space only up to its smooth part,
+    so eq. (9)'s task terms pull a row that turns with x a little off). The bound holds
+    whatever S eq. (7)'s rows found. Where they leave one free direction it refuses eq.
+    (9)'s under-count of a weak task direction (planes in R^7 with S = 6 kept 4). Where
+    they leave more, it refuses eq. (9)'s rows on the 7-joint arm's three position rows
+    (shares 1.5 %, 13 % and 86 %, bound 3; eq. (9)'s two rows had test NPPE 1.1 against
+    0.17 for eq. (7)'s five, ``benchmarks/lwr_alpha_objective.py``), at the cost of
+    planes in R^5 with S = 1, where step 1's error can pass the threshold as a fourth
+    direction (0.58 %).
     """
-    if kept_combined == kept_ns or kept_combined >= pinned:
-        return False
-    return kept_ns < pinned or kept_combined >= lower
+    return kept_combined != kept_ns and lower <= kept_combined < pinned
 
 
 def _vector_problem(vector_map, features, U_ns, W_ts, objective, weights):
