@@ -213,3 +213,32 @@ def test_same_seed_same_model_whatever_the_thread_count():
     OMP_NUM_THREADS=1 against the default, as step 1 fell into different minima."""
     outputs = outputs_by_thread_count(_THREAD_SCRIPT)
     assert outputs[0] == outputs[1]
+
+
+_PREDICT_THREAD_SCRIPT = """
+import hashlib, sys
+import numpy as np
+from cclearn import ConstraintModel, NullSpaceComponent, PolicyLearner
+from cclearn.systems import make_point_on_surface
+data = make_point_on_surface(10, 7, n_constraints=2, random_state=0)
+model = NullSpaceComponent(100, n_restarts=0, random_state=0).fit(data.X, data.U)
+rng = np.random.default_rng(1)
+X = np.repeat(data.X, 7, axis=0)[:2500] + 0.01 * rng.standard_normal((2500, 7))
+U = np.repeat(data.U, 7, axis=0)[:2500]
+U_ts, U_ns = model.decompose(X, U)
+rows = ConstraintModel("state_dependent", 100, n_constraints=1, random_state=0)
+rows.fit(data.X, data.U_ns, data.U_ts)
+policy = PolicyLearner(n_basis=100, random_state=0).fit(data.X, data.U_ns)
+for array in (model.predict(X), U_ns, rows.predict_constraint(X),
+              rows.predict_projection(X), policy.predict(X)):
+    sys.stdout.write(hashlib.sha256(array.tobytes()).hexdigest() + " ")
+"""
+
+
+def test_predictions_are_the_same_whatever_the_thread_count():
+    """Regression: at 2,500 states, 100 features and a 7-D action a threaded matrix
+    product rounds differently, and step 1's ũ_ns, the input of step 2, then differed in
+    the last bits between one and two BLAS threads (the 7-joint arm's learn α fits found
+    another S). Predictions use one BLAS thread."""
+    outputs = outputs_by_thread_count(_PREDICT_THREAD_SCRIPT)
+    assert outputs[0] == outputs[1]

@@ -865,7 +865,11 @@ class NullSpaceComponent(ActionEstimator):
         """
         check_is_fitted(self, "weights_")
         X = self._check_columns(X, "X")
-        return self.basis_.transform(X) @ self.weights_.T
+        # one BLAS thread: a threaded product rounds differently at some shapes (2,500 x 100
+        # features and a 7-D action), and ũ_ns is step 2's input, so the same seed would
+        # give another model with another thread count
+        with single_threaded_blas():
+            return self.basis_.transform(X) @ self.weights_.T
 
     def score(self, X: ArrayLike, U: ArrayLike) -> float:
         """Negative cost of eq. (5) on (X, U), normalised by N σ²_u (higher is better).

@@ -61,6 +61,7 @@ from sklearn.utils.validation import check_is_fitted
 
 from ._base import ActionEstimator
 from ._basis import RadialBasis
+from ._threads import single_threaded_blas
 from ._validation import (
     check_choice,
     check_matrix,
@@ -284,13 +285,16 @@ class PolicyLearner(ActionEstimator):
         self.n_features_in_ = X.shape[1]
         self.n_action_ = U_ns.shape[1]
         self.n_samples_used_ = n_used
-        if model == "rbf":
-            features = basis.transform(X_used)
-            design = (directions[:, :, None] * features[:, None, :]).reshape(n_used, -1)
-            theta = _ridge_solve(design, norms, ridge)
-            self.weights_ = theta.reshape(self.n_action_, n_basis)
-        else:
-            self._fit_local(X_used, directions, norms, ridge)
+        # one BLAS thread: a threaded solve rounds differently at some shapes (2,500 rows,
+        # 100 features, a 7-D action), and the same seed should give the same policy
+        with single_threaded_blas():
+            if model == "rbf":
+                features = basis.transform(X_used)
+                design = (directions[:, :, None] * features[:, None, :]).reshape(n_used, -1)
+                theta = _ridge_solve(design, norms, ridge)
+                self.weights_ = theta.reshape(self.n_action_, n_basis)
+            else:
+                self._fit_local(X_used, directions, norms, ridge)
         residuals = norms - np.einsum("ni,ni->n", directions, self._predict(X_used))
         self.cost_ = float(np.mean(residuals**2))
         self.n_iter_, self.stop_reason_ = 0, "closed_form"
@@ -332,7 +336,8 @@ class PolicyLearner(ActionEstimator):
 
     def _predict(self, X: NDArray[np.float64]) -> NDArray[np.float64]:
         if self.model == "rbf":
-            return self.basis_.transform(X) @ self.weights_.T
+            with single_threaded_blas():  # the same bits whatever the thread count
+                return self.basis_.transform(X) @ self.weights_.T
         # normalised receptive fields, computed stably far from every centre
         mixing = self.basis_.transform(X)
         offsets = X[:, None, :] - self.basis_.centres[None, :, :]

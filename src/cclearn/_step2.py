@@ -140,7 +140,8 @@ class ConstraintPredictions:
             Ã is defined only up to its row space: compare projections, not raw rows.
         """
         check_is_fitted(self, "n_constraints_")
-        return make_kind(self).constraint_matrix(self, X)
+        with single_threaded_blas():  # the same bits whatever the thread count
+            return make_kind(self).constraint_matrix(self, X)
 
     def predict_projection(self, X: ArrayLike) -> NDArray[np.float64]:
         """Predict the null-space projection Ñ(x) = I − Ã⁺Ã.
@@ -154,8 +155,9 @@ class ConstraintPredictions:
         ndarray of shape (n_samples, n_action, n_action)
             Symmetric, idempotent, of rank n_action − S.
         """
-        rows = self._rows(X)
-        return null_space_projection(rows, orthonormal_rows=True)
+        with single_threaded_blas():  # the same bits whatever the thread count
+            rows = self._rows(X)
+            return null_space_projection(rows, orthonormal_rows=True)
 
 
 class IdentifiabilityWarning(UserWarning):

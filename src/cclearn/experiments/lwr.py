@@ -17,8 +17,11 @@ same step 1: step 2 with all six rows, then S and Λ chosen by the refinement
 
 "Learn α" fits its rows with eq. (7), as the paper's Algorithm 1 does
 (``objective="ns"``, :data:`ALPHA_OBJECTIVE`). The library's default ``objective="auto"``
-would fit them with eq. (9) here, where S < Q − 1 leaves rows that eq. (7) cannot pin;
-the published results have not been regenerated with it (a 50-trial run takes 2.5 h).
+also fits them with eq. (9) here, where S < Q − 1 leaves rows that eq. (7) cannot pin,
+and ``benchmarks/lwr_alpha_objective.py`` measured both: on trials 0 and 1 ``"auto"``
+found the one normal row (NPPE 0.0115 against 0.134) but returned eq. (9)'s three rows
+on one trial of position and yaw with NPPE 1.24 (eq. (7)'s: 0.169), and eq. (7)'s rows
+elsewhere. So the published table keeps eq. (7)'s rows (the arms guide).
 """
 
 from __future__ import annotations
@@ -89,7 +92,7 @@ LAMBDA_TOL = 3e-3
 #: (:func:`cclearn._null_space.choose_task_weight`; measured with
 #: ``benchmarks/auto_task_weight.py``).
 TASK_WEIGHT = "auto"
-#: Learn α's row objective: eq. (7), the paper's (see the module notes).
+#: Learn α's row objective: eq. (7), the paper's (see the module notes for why not "auto").
 ALPHA_OBJECTIVE = "ns"
 #: The goal of the issue: S right in this share of trials, learn-Λ NPPE below this value
 #: (checked on cclearn's learn Λ, ``"lambda_refined"``, and on the paper's, ``"lambda"``).
