@@ -20,6 +20,17 @@ def _quiet_fit(estimator, *arrays):
         return estimator.fit(*arrays)
 
 
+def _fits_by_objective(data):
+    """ConstraintModel fitted with each row objective on the true components of ``data``."""
+    arrays = (data.X, data.U_ns, data.U_ts)
+    return {
+        objective: _quiet_fit(
+            ConstraintModel(n_basis=20, objective=objective, random_state=0), *arrays
+        )  # fmt: skip
+        for objective in ("ns", "combined", "auto")
+    }
+
+
 @pytest.fixture(scope="module")
 def plane_in_r4():
     """One plane in R^4 (S = 1, three free directions), 30 trajectories, noise-free."""
@@ -64,13 +75,7 @@ def test_auto_returns_the_rows_of_eq_7_bit_for_bit_where_S_is_q_minus_1():
     rows, fitted on the same true components, are worse). The task variation moves along
     both normals, which shows S >= Q - 1 before any fit: one run, eq. (7)'s."""
     data = make_point_on_surface(30, 3, n_constraints=2, random_state=0)
-    arrays = (data.X, data.U_ns, data.U_ts)
-    fits = {
-        objective: _quiet_fit(
-            ConstraintModel(n_basis=20, objective=objective, random_state=0), *arrays
-        )  # fmt: skip
-        for objective in ("ns", "combined", "auto")
-    }
+    fits = _fits_by_objective(data)
     auto, ns = fits["auto"], fits["ns"]
     assert auto.n_constraints_ == ns.n_constraints_ == 2
     assert auto.row_objective_ == "ns"
@@ -106,13 +111,7 @@ def test_eq_9_rows_fewer_than_the_task_variation_shows_are_refused_at_q_minus_1(
     from cclearn._step2 import task_span_rank
 
     data = make_point_on_surface(20, 6, n_constraints=5, random_state=0)
-    arrays = (data.X, data.U_ns, data.U_ts)
-    fits = {
-        objective: _quiet_fit(
-            ConstraintModel(n_basis=20, objective=objective, random_state=0), *arrays
-        )  # fmt: skip
-        for objective in ("ns", "combined", "auto")
-    }
+    fits = _fits_by_objective(data)
     auto, ns = fits["auto"], fits["ns"]
     assert task_span_rank(auto.task_span_) == 4
     assert (ns.n_constraints_, fits["combined"].n_constraints_) == (5, 3)
