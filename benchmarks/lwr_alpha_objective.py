@@ -22,10 +22,9 @@ import numpy as np
 from joblib import Parallel, delayed
 from sklearn.base import clone
 
-from cclearn import ProjectionLearner
 from cclearn._step2 import task_span_rank
 from cclearn.experiments._common import projection_errors, split_seed, trial_seeds
-from cclearn.experiments.lwr import ALPHA_OBJECTIVE, ARMS, CONSTRAINTS, TASK_WEIGHT
+from cclearn.experiments.lwr import ARMS, CONSTRAINTS, alpha_learner
 from cclearn.systems.seven_dof import SEVEN_DOF_CONSTRAINTS, make_seven_dof
 
 
@@ -38,14 +37,7 @@ def _trial(seed: int, constraint: str) -> dict:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the identifiability warnings are not measured here
         started = time.perf_counter()
-        alpha = ProjectionLearner(
-            kind="state_dependent",
-            n_basis=100,
-            objective=ALPHA_OBJECTIVE,
-            task_weight=TASK_WEIGHT,
-            random_state=model_seed,
-            refine=False,
-        ).fit(train.X, train.U)
+        alpha = alpha_learner(model_seed).fit(train.X, train.U)
         step1_end = time.perf_counter()
         U_ts, U_ns = alpha.decompose(train.X, train.U)
         auto = clone(alpha.constraint_).set_params(objective="auto")

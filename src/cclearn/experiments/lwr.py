@@ -66,6 +66,7 @@ __all__ = [
     "LAMBDA_TOL",
     "METHODS",
     "NAME",
+    "alpha_learner",
     "lwr_trial",
     "run",
 ]
@@ -97,6 +98,26 @@ ALPHA_OBJECTIVE = "ns"
 #: The goal of the issue: S right in this share of trials, learn-Λ NPPE below this value
 #: (checked on cclearn's learn Λ, ``"lambda_refined"``, and on the paper's, ``"lambda"``).
 GOAL = {"s_right": 0.98, "nppe": 1e-3}
+
+
+def alpha_learner(
+    model_seed: int,
+    *,
+    n_basis: int = 100,
+    task_weight: float | str = TASK_WEIGHT,
+    constraint_basis: int | None = None,
+) -> ProjectionLearner:
+    """Learn α of :func:`lwr_trial`, unfitted: the paper's method on the 7-D actions (a
+    state-dependent constraint with rows of :data:`ALPHA_OBJECTIVE`, no refinement)."""
+    return ProjectionLearner(
+        kind="state_dependent",
+        n_basis=n_basis,
+        objective=ALPHA_OBJECTIVE,
+        task_weight=task_weight,
+        constraint_basis=constraint_basis,
+        random_state=model_seed,
+        refine=False,
+    )
 
 
 def lwr_trial(
@@ -148,14 +169,8 @@ def lwr_trial(
     test = make_seven_dof(constraint, n_trajectories, random_state=test_seed, **options)
     jacobian = chain.jacobian_function()
     started = time.perf_counter()
-    alpha = ProjectionLearner(
-        kind="state_dependent",
-        n_basis=n_basis,
-        objective=ALPHA_OBJECTIVE,
-        task_weight=task_weight,
-        constraint_basis=constraint_basis,
-        random_state=model_seed,
-        refine=False,
+    alpha = alpha_learner(
+        model_seed, n_basis=n_basis, task_weight=task_weight, constraint_basis=constraint_basis
     ).fit(train.X, train.U)
     middle = time.perf_counter()
     U_ts, U_ns = alpha.decompose(train.X, train.U)
