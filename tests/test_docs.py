@@ -109,3 +109,22 @@ def test_example_opens_with_a_titled_docstring(path):
     assert docstring, path.name
     title, underline = docstring.splitlines()[:2]
     assert title and set(underline) == {"="} and len(underline) >= len(title), path.name
+
+
+def test_the_results_guide_quotes_the_rows_the_tables_tool_prints_from_the_results():
+    """docs/guides/results.md's Tables 1 and 2 (dt 0.05 s and 0.1 s) are the rows that
+    tools/results_tables.py prints from docs/results/: a regenerated result that the guide
+    does not quote fails here."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(
+        "results_tables", ROOT / "tools" / "results_tables.py"
+    )
+    tool = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(tool)
+    guide = (DOCS / "guides" / "results.md").read_text(encoding="utf-8")
+    tables = tool.tables(DOCS / "results")
+    assert [len(rows) for rows in tables.values()] == [6, 9, 9]
+    for name, rows in tables.items():
+        missing = [row for row in rows if row not in guide]
+        assert not missing, f"{name}: the guide does not quote {missing}"
