@@ -184,3 +184,19 @@ def test_the_arms_guide_quotes_what_the_summary_tool_prints_from_the_results():
     right = re.search(r"cclearn S right (\d+)/(\d+)", tilt)
     assert f"On `position_tilt` S is right in {right[1]} of {right[2]} trials" in guide
     assert "meets the goal on 4 of 5" in lines[5] and "four of the five constraints" in guide
+
+
+def test_the_arms_guide_shows_the_published_lwr_table_row_for_row():
+    """docs/guides/arms.md copies docs/results/lwr.md's table: a regenerated lwr.md that
+    the guide does not show fails here (its run-time caption aside)."""
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    table = (root / "docs" / "results" / "lwr.md").read_text(encoding="utf-8")
+    guide = (root / "docs" / "guides" / "arms.md").read_text(encoding="utf-8")
+    rows = [line for line in table.splitlines() if line.startswith("|")]
+    assert len(rows) == 2 + 5 * 5, len(rows)  # header, rule, five rows per constraint
+    missing = [row for row in rows if row not in guide.splitlines()]
+    assert not missing, f"the arms guide does not show {missing}"
+    caption = next(line for line in table.splitlines() if line.startswith("Errors are raw"))
+    assert caption.rsplit(" Run time", 1)[0] in guide
