@@ -50,25 +50,17 @@ def arm_rows(result: dict) -> list[str]:
     rows = []
     for constraint in ARM_CONSTRAINTS:
         for key, label in ARM_FITS:
-            entry = result[constraint][key]
-            cells = [
-                entry["nnce"],
-                entry["alpha"]["nppe"],
-                entry["alpha"]["npoe"],
-                entry["lambda"]["nppe"],
-                entry["lambda"]["npoe"],
-            ]
-            rows.append(f"| {constraint} | {label} | {' | '.join(map(format_value, cells))} |")
-        paper = result["paper"][constraint]
-        cells = [
-            paper["nnce"],
-            paper["alpha"]["nppe"],
-            paper["alpha"]["npoe"],
-            paper["lambda"]["nppe"],
-            paper["lambda"]["npoe"],
-        ]
-        rows.append(f"| | paper Table 2 | {' | '.join(map(format_value, cells))} |")
+            cells = _arm_cells(result[constraint][key])
+            rows.append(f"| {constraint} | {label} | {cells} |")
+        rows.append(f"| | paper Table 2 | {_arm_cells(result['paper'][constraint])} |")
     return rows
+
+
+def _arm_cells(entry: dict) -> str:
+    """NNCE, learn α NPPE and NPOE, learn Λ NPPE and NPOE of one fit, as table cells."""
+    values = [entry["nnce"], entry["alpha"]["nppe"], entry["alpha"]["npoe"],
+              entry["lambda"]["nppe"], entry["lambda"]["npoe"]]  # fmt: skip
+    return " | ".join(map(format_value, values))
 
 
 def tables(folder: Path) -> dict[str, list[str]]:
