@@ -381,7 +381,7 @@ def plot_errors(
             f"got {errors.shape}."
         )
     errors[~(np.isfinite(errors) & (errors > 0))] = np.nan  # a log axis cannot show them
-    figure = new_figure((3.2 * len(metrics) + 0.8, 3.6))
+    figure = new_figure((3.2 * len(metrics) + 0.8, 3.6 if len(methods) <= 3 else 4.2))
     axes = figure.subplots(1, len(metrics), squeeze=False)[0]
     positions = np.arange(len(groups))
     width = 0.8 / len(methods)
@@ -390,11 +390,19 @@ def plot_errors(
             offset = (k - (len(methods) - 1) / 2) * width
             axis.bar(positions + offset, errors[:, k, m], width, label=method)
         axis.set_yscale("log")
-        axis.set_xticks(positions, list(groups))
+        # long labels (the 7-joint arm's constraint names) would run into each other
+        slanted = max(len(group) for group in groups) * len(groups) > 40
+        axis.set_xticks(positions, list(groups), rotation=30 if slanted else 0,
+                        ha="right" if slanted else "center")  # fmt: skip
         axis.set_title(metric)
         axis.grid(axis="y", which="both", alpha=0.3)
     axes[0].set_ylabel("normalised error")
-    axes[-1].legend(loc="best", fontsize="small")
+    if len(methods) > 3:  # below the panels, where it hides no bar
+        handles, labels = axes[0].get_legend_handles_labels()
+        figure.legend(handles, labels, loc="outside lower center", ncol=min(len(methods), 5),
+                      fontsize="small", frameon=False)  # fmt: skip
+    else:
+        axes[-1].legend(loc="best", fontsize="small")
     if title:
         figure.suptitle(title)
     save_figure(figure, path)

@@ -433,11 +433,17 @@ def _plot(summary: dict[str, Any], constraints: Sequence[str], out_dir) -> None:
     def mean(entry: dict[str, Any]) -> float:
         return np.nan if entry["mean"] is None else entry["mean"]
 
+    def nnce(c: str, method: str) -> float:
+        # the refined fit has its own ũ_ns; the true components have no NNCE to show
+        if method == "lambda_true":
+            return np.nan
+        return mean(summary[c]["nnce_refined" if method == "lambda_refined" else "nnce"])
+
     errors = np.array(
         [
             [
                 [
-                    mean(summary[c]["nnce"]),
+                    nnce(c, method),
                     mean(summary[c][method]["nppe"]),
                     mean(summary[c][method]["npoe"]),
                 ]
