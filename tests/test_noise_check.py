@@ -254,6 +254,23 @@ def test_the_defaults_on_noisy_free_motion_say_their_rows_may_be_noise(n_action,
     assert np.max(contrasts) < NOISE_CONTRAST
 
 
+def test_where_the_refinement_keeps_step_2s_s_the_model_is_step_2s_refined():
+    """Noisy free motion in R^3, seed 1: step 2's runs found 2 rows (eq. (7)) and 1 (eq.
+    (9), kept), so the refinement chose S, and chose step 2's 1. The fit is then that of
+    refining step 2's own model, bit for bit, with step 2's warning alone."""
+    X, U = _noisy_free_motion(3, 1)
+    with pytest.warns(IdentifiabilityWarning) as caught:
+        model = ProjectionLearner(n_basis=16, random_state=1).fit(X, U)
+    assert model.refinement_["row_counts"] == {"ns": 2, "combined": 1}
+    assert model.n_constraints_ == model.refinement_["step2_n_constraints"] == 1
+    assert [w.message.reason for w in caught] == ["rows within the noise"]
+    with pytest.warns(IdentifiabilityWarning):
+        plain = ProjectionLearner(n_basis=16, random_state=1, refine=False).fit(X, U)
+    plain.refine_fit(X, U)
+    np.testing.assert_array_equal(model.predict_projection(X), plain.predict_projection(X))
+    np.testing.assert_array_equal(model.predict_null_space(X), plain.predict_null_space(X))
+
+
 def test_algorithm_1_rows_of_task_motion_do_not_warn():
     """Planes in R^3 (S = 1), noise-free and with noise of 1 % of the RMS action: the row
     carries hundreds of times the variation left per free direction."""

@@ -8,6 +8,7 @@ import pytest
 from conftest import outputs_by_thread_count
 
 from cclearn import ConstraintModel, IdentifiabilityWarning, ProjectionLearner
+from cclearn.metrics import nppe
 from cclearn.systems import make_arm, make_point_on_surface, make_toy
 
 
@@ -162,6 +163,10 @@ def test_rank_rule_sees_through_a_shrunk_null_space_component(n_action, n_constr
         ("plane", 5, 2, "state_independent"),
         ("plane", 7, 1, "state_independent"),
         ("sphere", 3, 1, "state_dependent"),
+        # rows that may turn with x on a plane that leaves four directions free: the two
+        # runs of objective="auto" over-count (eq. (7): 3, eq. (9): 2) and the refinement
+        # chooses S (next test)
+        ("plane", 5, 1, "state_dependent"),
     ],
 )
 def test_projection_learner_finds_the_number_of_constraints(
@@ -175,6 +180,23 @@ def test_projection_learner_finds_the_number_of_constraints(
         warnings.simplefilter("error", IdentifiabilityWarning)
         model = _fit(data, kind, n_basis=n_basis)
     assert model.n_constraints_ == n_constraints
+
+
+def test_where_the_two_row_objectives_disagree_the_refinement_chooses_s():
+    """Planes in R^5 with S = 1, rows that may turn with x: step 1's ũ_ns has shrunk, an
+    error direction carries task variation, and step 2's rule keeps eq. (9)'s two rows
+    (eq. (7)'s run kept three). ProjectionLearner then chooses S as refine="rank" does,
+    from the three rows, and finds the one constraint; without the refinement step 2's
+    S stands."""
+    data = make_point_on_surface(30, 5, "plane", n_constraints=1, random_state=0)
+    model = _fit(data, "state_dependent", n_basis=24)
+    assert model.refinement_["row_counts"] == {"ns": 3, "combined": 2}
+    assert model.refinement_["step2_n_constraints"] == 2
+    assert model.n_constraints_ == 1 and len(model.refinement_["rank_costs"]) == 3
+    projection = model.predict_projection(data.X)
+    assert nppe(data.N, projection, data.Pi, data.U) < 0.05
+    paper = _fit(data, "state_dependent", n_basis=24, refine=False)
+    assert paper.n_constraints_ == 2 and paper.refinement_ is None
 
 
 _ARM_THREAD_SCRIPT = """

@@ -42,7 +42,9 @@ eq. (7)'s rows are the more precise: ũ_ts^⊥ is in the row space only up to it
 part, so the task terms pull a row that turns with x a little off. One run is also
 enough for constant kinds, Q = 2, data without ũ_ts, and a fixed S (eq. (9) below Q − 1,
 where eq. (7)'s rows on step 1's components tilt; eq. (7) from Q − 1 on):
-:meth:`ConstraintModel._fit_rows`. Where eq.
+:meth:`ConstraintModel._fit_rows`. The bound counts an error direction of a shrunken
+ũ_ns as task motion (planes in R^5 with S = 1); where the two runs found different S,
+``ProjectionLearner`` therefore lets its refinement choose (``row_counts_``). Where eq.
 (7)'s rows are returned they are the model of ``objective="ns"``, bit for bit, so the
 paper's experiments (all with S = Q − 1) fit as the paper's Algorithm 1 does.
 
@@ -178,7 +180,8 @@ def _keeps_eq_9_rows(kept_ns: int, kept_combined: int, lower: int, pinned: int) 
     (shares 1.5 %, 13 % and 86 %, bound 3; eq. (9)'s two rows had test NPPE 1.1 against
     0.17 for eq. (7)'s five, ``benchmarks/lwr_alpha_objective.py``), at the cost of
     planes in R^5 with S = 1, where step 1's error can pass the threshold as a fourth
-    direction (0.58 %).
+    direction (0.58 %); there ``ProjectionLearner``'s refinement chooses S between the
+    runs (:func:`cclearn._projection._rows_to_arbitrate`).
     """
     return kept_combined != kept_ns and lower <= kept_combined < pinned
 
@@ -386,6 +389,11 @@ default="state_dependent"
         spreads over the local directions, weakest first, as shares of the whole
         (:func:`~cclearn._step2.task_span_spectrum`; the bound is
         :func:`~cclearn._step2.task_span_rank` of it), else None.
+    row_counts_ : dict of str to int, or None
+        Where ``objective="auto"`` ran Algorithm 1 with both row objectives: the S each
+        found (``{"ns": …, "combined": …}``; :meth:`_fit_rows`), else None. Where they
+        differ, ``ProjectionLearner`` asks the refinement which is right
+        (:func:`cclearn._refine.arbitrate_rank`).
     n_iter_ : int
         Levenberg–Marquardt iterations run in the whole fit (every start and vector, and
         every run of Algorithm 1 under ``objective="auto"``).
@@ -546,6 +554,7 @@ default="state_dependent"
         """
         pinned = U_ns.shape[1] - 1  # S with one free direction left: eq. (7) pins the rows
         self.task_span_ = None
+        self.row_counts_ = None
         objective = self._one_run_objective(kind, U_ts, pinned)
         if objective is None:
             self.task_span_ = task_span_spectrum(U_ts, design.features)
@@ -566,6 +575,7 @@ default="state_dependent"
         by_combined = self._algorithm_1(kind, design, U_ns, U_ts, rule, n_tries, first, "combined")
         by_ns = self._algorithm_1(kind, design, U_ns, U_ts, rule, n_tries, rng, "ns")
         fitted = by_combined[1] + by_ns[1]
+        self.row_counts_ = {"ns": len(by_ns[0]), "combined": len(by_combined[0])}
         # the generator ends as the kept run left it
         if _keeps_eq_9_rows(len(by_ns[0]), len(by_combined[0]), lower, pinned):
             self.row_objective_ = "combined"
@@ -687,6 +697,7 @@ default="state_dependent"
                 "rank_rule_": self.rank_rule_,
                 "identifiability_": self.identifiability_,
                 "row_objective_": self.row_objective_,
+                "row_counts_": self.row_counts_,
                 "n_iter_": self.n_iter_,
                 "stop_reason_": self.stop_reason_,
                 "n_features_in_": self.n_features_in_,
@@ -713,4 +724,6 @@ default="state_dependent"
             # no "auto" (a file from before ``objective`` itself gets the default "auto"
             # here, and its rows were fitted with eq. (7))
             self.row_objective_ = "ns" if self.objective == "auto" else self.objective
+        if not hasattr(self, "row_counts_"):  # files of versions before it
+            self.row_counts_ = None
         self.basis_ = basis_from_state(meta["basis"], prefix + "basis/", arrays)

@@ -136,7 +136,11 @@ default="state_dependent"
         (:mod:`cclearn._refine`): Ñ u must be a smooth function of x, which holds exactly
         for the true Ñ. Then ũ_ns is re-estimated as the smooth fit of Ñ u. Supported for
         the iterative step 2 (every kind); ``"auto"`` refines there and skips the closed
-        form, ``True`` raises for it. ``"rank"`` refines as ``True`` and also chooses S
+        form, ``True`` raises for it. With either, where step 2's two runs of
+        ``objective="auto"`` found different S (``row_counts_``), the refinement chooses S
+        as ``"rank"`` does, from the rows of the run that kept more (step 2's rule is
+        misled where step 1's ũ_ns has shrunk; ``refinement_["row_counts"]`` records
+        both runs' S). ``"rank"`` refines as ``True`` and also chooses S
         by the refinement (:func:`cclearn._refine.refine_rank`): step 2 is fitted again
         with every vector, and its first 1, 2, … are refined while each further one
         takes out of Ñ u motion that is not a smooth function of x (``RANK_SHARE``); an
@@ -215,7 +219,9 @@ default="state_dependent"
         None without a basis search); with ``refine="rank"`` also ``rank_costs`` and
         ``rank_energies`` (the refined unexplained share E and Σ‖Ñ u‖² / Σ‖u‖² with 0,
         1, … rows, as tried) and
-        ``step2_n_constraints`` (the S of step 2's own rule); None when not refined.
+        ``step2_n_constraints`` (the S of step 2's own rule), and the same where the
+        refinement chose between step 2's two runs, with their S as ``row_counts``; None
+        when not refined.
     constraint_ : ConstraintModel or ClosedFormConstraint
         Fitted step 2.
     n_constraints_ : int
@@ -450,7 +456,17 @@ default="state_dependent"
         _log.info("step 2: constraint (%s, %s)", constraint.kind, _method_of(constraint))
         # step 2's warnings point at the caller's line; with refine="rank" the refinement
         # chooses S and weighs its own rows
-        _fit_step2(constraint, X, U_ns, U_ts, weigh_rows=not chooses_rank, stacklevel=2)
+        caught = _fit_step2(constraint, X, U_ns, U_ts)
+        if chooses_rank and constraint.identifiability_ == ROWS_WITHIN_NOISE:
+            constraint.identifiability_ = None
+        _raise_again(caught, weigh_rows=not chooses_rank, stacklevel=2)
+        # where the two runs of objective="auto" found different S, the refinement
+        # chooses S from the rows of the run with more (see _rows_to_arbitrate); step 2's
+        # check of its rows against the noise stands: rows within the noise say that
+        # the noise is large enough to pass for task motion, whichever S is kept
+        self._arbitrated_rows = None
+        if refine and not chooses_rank:
+            self._arbitrated_rows = _rows_to_arbitrate(constraint, X, U_ns, U_ts)
         self.null_space_ = null_space
         self.constraint_ = constraint
         self._copy_names(null_space, constraint)
@@ -498,7 +514,11 @@ default="state_dependent"
             )
         _log.info("refinement of the constraint with the training data")
         step2_n_constraints = int(self.constraint_.n_constraints_)
-        if self.refine == "rank" and self.constraint_.n_constraints is None:
+        arbitrated, self._arbitrated_rows = getattr(self, "_arbitrated_rows", None), None
+        row_counts = getattr(self.constraint_, "row_counts_", None)
+        if arbitrated is not None:
+            result = self._arbitrate(X, U, arbitrated)
+        elif self.refine == "rank" and self.constraint_.n_constraints is None:
             result = self._refine_rank(X, U)
         else:
             result = refine_with_null_space(
@@ -532,18 +552,52 @@ default="state_dependent"
                 self.refinement_["rank_costs"] = result.rank_costs.tolist()
                 self.refinement_["rank_energies"] = result.rank_energies.tolist()
                 self.refinement_["step2_n_constraints"] = step2_n_constraints
+            if arbitrated is not None:
+                self.refinement_["row_counts"] = dict(row_counts)
         self._set_iterations()
         return self
 
-    def _refine_rank(self, X, U):
-        """``refine="rank"``: step 2 with every vector, S chosen by the refinement."""
+    def _arbitrate(self, X, U, full):
+        """S where step 2's two runs disagreed, chosen as ``refine="rank"`` chooses it
+        from the rows of ``full``, the run that kept more (:func:`_rows_to_arbitrate`).
+
+        Where that is step 2's own S, step 2's model is refined as it would be without
+        the choice (the same model and warnings, bit for bit); else the first S rows of
+        ``full``, with the warnings of ``refine="rank"`` about them. Returns the
+        refinement, with the choice's ``rank_costs`` and ``rank_energies``.
+        """
+        step2 = self.constraint_
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", IdentifiabilityWarning)
+            trace = self._refine_rank(X, U, full, update_null_space=False)
+        if self.constraint_.n_constraints_ == step2.n_constraints_:
+            self.constraint_ = step2
+        else:
+            for warning in caught:
+                warnings.warn(warning.message, stacklevel=4)  # at the caller of fit
+        result = refine_with_null_space(
+            self.constraint_,
+            self.null_space_,
+            X,
+            U,
+            random_state=self.random_state,
+            smooth_basis=self.refine_basis,
+            linear_features=self.linear_features,
+        )
+        result.rank_costs, result.rank_energies = trace.rank_costs, trace.rank_energies
+        return result
+
+    def _refine_rank(self, X, U, full=None, update_null_space=True):
+        """``refine="rank"``: step 2 with every vector, S chosen by the refinement; with
+        ``full`` (a fitted step 2), S from its rows instead, at most as many (step 1
+        left as it is without ``update_null_space``)."""
         step2 = self.constraint_
         most = min(int(step2.n_task_), int(step2.n_action_))
-        full = step2
-        if step2.n_constraints_ < most:
+        if full is None and step2.n_constraints_ < most:
             U_ts, U_ns = self.null_space_.decompose(X, U)
             _log.info("step 2 again with all %d vectors, for the choice of S", most)
             full = clone(step2).set_params(n_constraints=most).fit(X, U_ns, U_ts)
+        full = step2 if full is None else full
         constraint, result = refine_rank(
             full,
             self.null_space_,
@@ -551,6 +605,7 @@ default="state_dependent"
             U,
             random_state=self.random_state,
             basis_from=step2,
+            update_null_space=update_null_space,
             smooth_basis=self.refine_basis,
             linear_features=self.linear_features,
             removal=float(self.refine_removal),
@@ -562,7 +617,9 @@ default="state_dependent"
         # given: on a sphere in R^5 step 1's 16 leave null-space motion unexplained that
         # would pass for noise), then on richer ones (cclearn._noise_check)
         noisy = None
-        if kept > 0:
+        # (where step 2 chose between its runs and already found its rows within the
+        # noise, that warning stands for these rows too)
+        if kept > 0 and step2.identifiability_ != ROWS_WITHIN_NOISE:
             rows_X, rows_U, bases = smooth_bases(
                 self.null_space_, X, U, self.refine_basis, self.linear_features,
                 self.random_state,
@@ -668,27 +725,57 @@ default="state_dependent"
         self._set_iterations()
 
 
-def _fit_step2(constraint, X, U_ns, U_ts, *, weigh_rows: bool, stacklevel: int) -> None:
-    """Fit step 2 and raise its :class:`IdentifiabilityWarning` again from the caller of
-    ``ProjectionLearner.fit`` (``stacklevel`` as for :func:`warnings.warn` from ``fit``),
-    so that they point at the user's line, not at cclearn's; other warnings pass on as
-    raised.
-
-    Without ``weigh_rows`` (``refine="rank"``) step 2's check of its rows against the
-    noise is dropped: it is about an S that the refinement then replaces, and the
-    refinement weighs its own rows.
-    """
+def _fit_step2(constraint, X, U_ns, U_ts) -> list:
+    """Fit step 2 and return its :class:`IdentifiabilityWarning` records, for
+    :func:`_raise_again`; other warnings pass on as raised."""
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", IdentifiabilityWarning)
         constraint.fit(X, U_ns, U_ts)
-    if not weigh_rows and constraint.identifiability_ == ROWS_WITHIN_NOISE:
-        constraint.identifiability_ = None
+    identifiability = []
     for warning in caught:
         if not issubclass(warning.category, IdentifiabilityWarning):
             warnings.warn_explicit(warning.message, warning.category, warning.filename,
                                    warning.lineno)  # fmt: skip
-        elif weigh_rows or warning.message.reason != ROWS_WITHIN_NOISE:
+        else:
+            identifiability.append(warning)
+    return identifiability
+
+
+def _raise_again(caught: list, *, weigh_rows: bool, stacklevel: int) -> None:
+    """Raise step 2's :class:`IdentifiabilityWarning` records again from the caller of
+    ``ProjectionLearner.fit`` (``stacklevel`` as for :func:`warnings.warn` from ``fit``),
+    so that they point at the user's line, not at cclearn's. Without ``weigh_rows`` (S
+    chosen by the refinement) not step 2's check of its rows against the noise: it is
+    about an S that the refinement then replaces, and the refinement weighs its own
+    rows."""
+    for warning in caught:
+        if weigh_rows or warning.message.reason != ROWS_WITHIN_NOISE:
             warnings.warn(warning.message, stacklevel=stacklevel + 1)
+
+
+def _rows_to_arbitrate(step2, X, U_ns, U_ts):
+    """The run of Algorithm 1 whose rows the refinement chooses S from, or None.
+
+    Where ``ConstraintModel(objective="auto")`` ran Algorithm 1 with the rows of eq. (7)
+    and with those of eq. (9) and they found different S, its rule picks one from the
+    task variation (:func:`cclearn._constraints._keeps_eq_9_rows`), which an error
+    direction of step 1's ũ_ns passes for a constraint where ũ_ns has shrunk (planes in
+    R^5 with S = 1: eq. (7) kept 3 rows, eq. (9) 2, and the bound counted 2). Then S is
+    chosen as ``refine="rank"`` chooses it (:func:`cclearn._refine.refine_rank`, which
+    does not use ũ_ns), from the rows of the run that kept more, so at most as many.
+    That run is step 2's own model, or the other objective's fitted again (the same
+    rows: the same random draws). None where the two runs agreed, or only one ran.
+    """
+    counts = getattr(step2, "row_counts_", None)
+    if not counts or len(set(counts.values())) == 1:
+        return None
+    if step2.n_constraints_ == max(counts.values()):
+        return step2
+    other = "ns" if step2.row_objective_ == "combined" else "combined"
+    _log.info("step 2 again with the rows of eq. (%s)", "7" if other == "ns" else "9")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", IdentifiabilityWarning)
+        return clone(step2).set_params(objective=other).fit(X, U_ns, U_ts)
 
 
 def _method_of(constraint: ActionEstimator) -> str:
