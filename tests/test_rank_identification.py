@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from conftest import outputs_by_thread_count
 
+import cclearn
 from cclearn import ConstraintModel, IdentifiabilityWarning, ProjectionLearner
 from cclearn.metrics import nppe
 from cclearn.systems import make_arm, make_point_on_surface, make_toy
@@ -182,7 +183,7 @@ def test_projection_learner_finds_the_number_of_constraints(
     assert model.n_constraints_ == n_constraints
 
 
-def test_where_the_two_row_objectives_disagree_the_refinement_chooses_s():
+def test_where_the_two_row_objectives_disagree_the_refinement_chooses_s(tmp_path):
     """Planes in R^5 with S = 1, rows that may turn with x: step 1's ũ_ns has shrunk, an
     error direction carries task variation, and step 2's rule keeps eq. (9)'s two rows
     (eq. (7)'s run kept three). ProjectionLearner then chooses S as refine="rank" does,
@@ -197,6 +198,9 @@ def test_where_the_two_row_objectives_disagree_the_refinement_chooses_s():
     assert nppe(data.N, projection, data.Pi, data.U) < 0.05
     paper = _fit(data, "state_dependent", n_basis=24, refine=False)
     assert paper.n_constraints_ == 2 and paper.refinement_ is None
+    assert paper.constraint_.row_counts_ == {"ns": 3, "combined": 2}
+    paper.save(tmp_path / "model.npz")  # both runs' S are saved with the model
+    assert cclearn.load(tmp_path / "model.npz").constraint_.row_counts_ == {"ns": 3, "combined": 2}
 
 
 _ARM_THREAD_SCRIPT = """
