@@ -521,15 +521,7 @@ default="state_dependent"
         elif self.refine == "rank" and self.constraint_.n_constraints is None:
             result = self._refine_rank(X, U)
         else:
-            result = refine_with_null_space(
-                self.constraint_,
-                self.null_space_,
-                X,
-                U,
-                random_state=self.random_state,
-                smooth_basis=self.refine_basis,
-                linear_features=self.linear_features,
-            )
+            result = self._refine_step2(X, U)
         self.refinement_ = None  # no constraint: Ñ = I, nothing to refine
         if result is not None:
             self.refinement_ = {
@@ -575,7 +567,13 @@ default="state_dependent"
         else:
             for warning in caught:
                 warnings.warn(warning.message, stacklevel=4)  # at the caller of fit
-        result = refine_with_null_space(
+        result = self._refine_step2(X, U)
+        result.rank_costs, result.rank_energies = trace.rank_costs, trace.rank_energies
+        return result
+
+    def _refine_step2(self, X, U):
+        """The refinement of ``constraint_`` as it is, S kept (:mod:`cclearn._refine`)."""
+        return refine_with_null_space(
             self.constraint_,
             self.null_space_,
             X,
@@ -584,8 +582,6 @@ default="state_dependent"
             smooth_basis=self.refine_basis,
             linear_features=self.linear_features,
         )
-        result.rank_costs, result.rank_energies = trace.rank_costs, trace.rank_energies
-        return result
 
     def _refine_rank(self, X, U, full=None, update_null_space=True):
         """``refine="rank"``: step 2 with every vector, S chosen by the refinement; with
