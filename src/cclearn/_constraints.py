@@ -393,7 +393,7 @@ default="state_dependent"
         Where ``objective="auto"`` ran Algorithm 1 with both row objectives: the S each
         found (``{"ns": …, "combined": …}``; :meth:`_fit_rows`), else None. Where they
         differ, ``ProjectionLearner`` asks the refinement which is right
-        (:func:`cclearn._refine.arbitrate_rank`).
+        (:func:`cclearn._projection._rows_to_arbitrate`).
     n_iter_ : int
         Levenberg–Marquardt iterations run in the whole fit (every start and vector, and
         every run of Algorithm 1 under ``objective="auto"``).

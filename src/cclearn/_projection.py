@@ -613,8 +613,8 @@ default="state_dependent"
         # given: on a sphere in R^5 step 1's 16 leave null-space motion unexplained that
         # would pass for noise), then on richer ones (cclearn._noise_check)
         noisy = None
-        # (where step 2 chose between its runs and already found its rows within the
-        # noise, that warning stands for these rows too)
+        # (where the refinement chooses between step 2's runs and step 2 already found
+        # its rows within the noise, that warning stands for these rows too)
         if kept > 0 and step2.identifiability_ != ROWS_WITHIN_NOISE:
             rows_X, rows_U, bases = smooth_bases(
                 self.null_space_, X, U, self.refine_basis, self.linear_features,
