@@ -456,17 +456,7 @@ default="state_dependent"
         _log.info("step 2: constraint (%s, %s)", constraint.kind, _method_of(constraint))
         # step 2's warnings point at the caller's line; with refine="rank" the refinement
         # chooses S and weighs its own rows
-        caught = _fit_step2(constraint, X, U_ns, U_ts)
-        if chooses_rank and constraint.identifiability_ == ROWS_WITHIN_NOISE:
-            constraint.identifiability_ = None
-        _raise_again(caught, weigh_rows=not chooses_rank, stacklevel=2)
-        # where the two runs of objective="auto" found different S, the refinement
-        # chooses S from the rows of the run with more (see _rows_to_arbitrate); step 2's
-        # check of its rows against the noise stands: rows within the noise say that
-        # the noise is large enough to pass for task motion, whichever S is kept
-        self._arbitrated_rows = None
-        if refine and not chooses_rank:
-            self._arbitrated_rows = _rows_to_arbitrate(constraint, X, U_ns, U_ts)
+        _fit_step2(constraint, X, U_ns, U_ts, weigh_rows=not chooses_rank, stacklevel=2)
         self.null_space_ = null_space
         self.constraint_ = constraint
         self._copy_names(null_space, constraint)
@@ -514,8 +504,18 @@ default="state_dependent"
             )
         _log.info("refinement of the constraint with the training data")
         step2_n_constraints = int(self.constraint_.n_constraints_)
-        arbitrated, self._arbitrated_rows = getattr(self, "_arbitrated_rows", None), None
+        # where step 2's two runs of objective="auto" found different S, a fit that
+        # refines (refine="auto" or True; not "rank", which chooses S its own way, nor a
+        # refine=False model refined by hand) lets the refinement choose S from the rows
+        # of the run with more (see _rows_to_arbitrate); step 2's check of its rows
+        # against the noise stands: rows within the noise say that the noise is large
+        # enough to pass for task motion, whichever S is kept
         row_counts = getattr(self.constraint_, "row_counts_", None)
+        arbitrated = None
+        chooses = self.refine is True or self.refine == "auto"
+        if chooses and row_counts and len(set(row_counts.values())) > 1:
+            U_ts, U_ns = self.null_space_.decompose(X, U)
+            arbitrated = _rows_to_arbitrate(self.constraint_, X, U_ns, U_ts)
         if arbitrated is not None:
             result = self._arbitrate(X, U, arbitrated)
         elif self.refine == "rank" and self.constraint_.n_constraints is None:
@@ -721,36 +721,31 @@ default="state_dependent"
         self._set_iterations()
 
 
-def _fit_step2(constraint, X, U_ns, U_ts) -> list:
-    """Fit step 2 and return its :class:`IdentifiabilityWarning` records, for
-    :func:`_raise_again`; other warnings pass on as raised."""
+def _fit_step2(constraint, X, U_ns, U_ts, *, weigh_rows: bool, stacklevel: int) -> None:
+    """Fit step 2 and raise its :class:`IdentifiabilityWarning` again from the caller of
+    ``ProjectionLearner.fit`` (``stacklevel`` as for :func:`warnings.warn` from ``fit``),
+    so that they point at the user's line, not at cclearn's; other warnings pass on as
+    raised.
+
+    Without ``weigh_rows`` (``refine="rank"``) step 2's check of its rows against the
+    noise is dropped: it is about an S that the refinement then replaces, and the
+    refinement weighs its own rows.
+    """
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", IdentifiabilityWarning)
         constraint.fit(X, U_ns, U_ts)
-    identifiability = []
+    if not weigh_rows and constraint.identifiability_ == ROWS_WITHIN_NOISE:
+        constraint.identifiability_ = None
     for warning in caught:
         if not issubclass(warning.category, IdentifiabilityWarning):
             warnings.warn_explicit(warning.message, warning.category, warning.filename,
                                    warning.lineno)  # fmt: skip
-        else:
-            identifiability.append(warning)
-    return identifiability
-
-
-def _raise_again(caught: list, *, weigh_rows: bool, stacklevel: int) -> None:
-    """Raise step 2's :class:`IdentifiabilityWarning` records again from the caller of
-    ``ProjectionLearner.fit`` (``stacklevel`` as for :func:`warnings.warn` from ``fit``),
-    so that they point at the user's line, not at cclearn's. Without ``weigh_rows`` (S
-    chosen by the refinement) not step 2's check of its rows against the noise: it is
-    about an S that the refinement then replaces, and the refinement weighs its own
-    rows."""
-    for warning in caught:
-        if weigh_rows or warning.message.reason != ROWS_WITHIN_NOISE:
+        elif weigh_rows or warning.message.reason != ROWS_WITHIN_NOISE:
             warnings.warn(warning.message, stacklevel=stacklevel + 1)
 
 
 def _rows_to_arbitrate(step2, X, U_ns, U_ts):
-    """The run of Algorithm 1 whose rows the refinement chooses S from, or None.
+    """The run of Algorithm 1 whose rows the refinement chooses S from.
 
     Where ``ConstraintModel(objective="auto")`` ran Algorithm 1 with the rows of eq. (7)
     and with those of eq. (9) and they found different S, its rule picks one from the
@@ -760,12 +755,10 @@ def _rows_to_arbitrate(step2, X, U_ns, U_ts):
     chosen as ``refine="rank"`` chooses it (:func:`cclearn._refine.refine_rank`, which
     does not use ũ_ns), from the rows of the run that kept more, so at most as many.
     That run is step 2's own model, or the other objective's fitted again (the same
-    rows: the same random draws). None where the two runs agreed, or only one ran.
+    rows: the same random draws). Called only where both runs were made and disagree
+    (``step2.row_counts_``).
     """
-    counts = getattr(step2, "row_counts_", None)
-    if not counts or len(set(counts.values())) == 1:
-        return None
-    if step2.n_constraints_ == max(counts.values()):
+    if step2.n_constraints_ == max(step2.row_counts_.values()):
         return step2
     other = "ns" if step2.row_objective_ == "combined" else "combined"
     _log.info("step 2 again with the rows of eq. (%s)", "7" if other == "ns" else "9")

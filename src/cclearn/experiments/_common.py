@@ -385,13 +385,13 @@ def plot_errors(
     axes = figure.subplots(1, len(metrics), squeeze=False)[0]
     positions = np.arange(len(groups))
     width = 0.8 / len(methods)
+    # long labels (the 7-joint arm's constraint names) would run into each other
+    slanted = max(len(group) for group in groups) * len(groups) > 40
     for m, (axis, metric) in enumerate(zip(axes, metrics, strict=True)):
         for k, method in enumerate(methods):
             offset = (k - (len(methods) - 1) / 2) * width
             axis.bar(positions + offset, errors[:, k, m], width, label=method)
         axis.set_yscale("log")
-        # long labels (the 7-joint arm's constraint names) would run into each other
-        slanted = max(len(group) for group in groups) * len(groups) > 40
         axis.set_xticks(positions, list(groups), rotation=30 if slanted else 0,
                         ha="right" if slanted else "center")  # fmt: skip
         axis.set_title(metric)
