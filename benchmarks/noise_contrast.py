@@ -28,7 +28,9 @@ Groups:
   planes (Q, S) = (3, 1), (4, 1), (4, 2), (5, 1), (5, 2), (5, 3), (7, 2), (7, 3) from 30
   and 100 trajectories at σ = 0, 0.01, 0.05 and 0.1, and on spheres in R^3 and R^5 (30
   trajectories, σ = 0 and 0.01); it ends with the count of fits flagged ("rows within
-  the noise") among those with S right and those with S wrong, per noise level;
+  the noise") among those with S right and those with S wrong, per noise level, and
+  the fits where the floor of strong task directions raised the S that the refinement's
+  rule chose between step 2's runs (``refinement_["rank_rule"]``, ``["task_span_floor"]``);
   ``--objective`` chooses the rows' objective (default ``"auto"``, the library's;
   ``--objective ns`` fits them with eq. (7) alone, the paper's);
 * ``sphere``: a point on the unit sphere in R^3 (30 trajectories, noise-free), the
@@ -126,7 +128,10 @@ def grid_fit(surface, q: int, s_true: int, sigma: float, n_trajectories: int, se
         objective=objective,
         random_state=seed,
     )
-    return SimpleNamespace(n_constraints_=model.n_constraints_), rhos, error, reasons
+    refinement = model.refinement_ or {}
+    choice = (refinement.get("rank_rule"), refinement.get("task_span_floor"))
+    reduced = SimpleNamespace(n_constraints_=model.n_constraints_, choice=choice)
+    return reduced, rhos, error, reasons
 
 
 def row(label: str, true_s: int, results, seconds: float) -> None:
@@ -212,14 +217,17 @@ def main() -> None:
                  for sigma in GRID_NOISE for n_traj in (30, 100)]  # fmt: skip
         cases += [("sphere", q, 1, sigma, 30) for q in (3, 5) for sigma in (0.0, 0.01)]
         run = Parallel(n_jobs=args.jobs)  # n_jobs=1: in this process, one fit after another
-        tally = Counter()
+        tally, raised = Counter(), []
         for surface, q, s_true, sigma, n_traj in cases:
             start = time.perf_counter()
             todo = [(surface, q, s_true, sigma, n_traj, seed, args.objective) for seed in seeds]
             results = run(delayed(grid_fit)(*job) for job in todo)
             label = f"{surface}s, Q = {q}, S = {s_true}, σ = {sigma}, {n_traj} trajectories"
             row(label, s_true, results, (time.perf_counter() - start) / len(todo))
-            for model, _, _, reasons in results:
+            for seed, (model, _, _, reasons) in zip(seeds, results, strict=True):
+                rule, floor = model.choice
+                if floor is not None and floor > rule:
+                    raised.append((label, seed, rule, floor, model.n_constraints_))
                 key = (surface, sigma, model.n_constraints_ == s_true)
                 tally[key + ("fits",)] += 1
                 tally[key + ("flagged",)] += ROWS_WITHIN_NOISE in reasons
@@ -232,6 +240,12 @@ def main() -> None:
                 for right in (True, False)
             ]
             print(f"| {surface} | {sigma} | {cells[0]} | {cells[1]} |", flush=True)
+        # where step 2's runs disagreed and the task directions raised the rule's S
+        print("\n| case | seed | S by the refinement's rule | floor of strong task directions "
+              "| S returned |")  # fmt: skip
+        print("|---|---|---|---|---|")
+        for label, seed, rule, floor, found in raised:
+            print(f"| {label} | {seed} | {rule} | {floor} | {found} |")
     if "sphere" in args.groups:
 
         def make(seed):

@@ -194,6 +194,8 @@ def test_where_the_two_row_objectives_disagree_the_refinement_chooses_s(tmp_path
     assert model.refinement_["row_counts"] == {"ns": 3, "combined": 2}
     assert model.refinement_["step2_n_constraints"] == 2
     assert model.n_constraints_ == 1 and len(model.refinement_["rank_costs"]) == 3
+    # the rule's S stands: one local direction carries the task variation
+    assert model.refinement_["rank_rule"] == 1 and model.refinement_["task_span_floor"] == 1
     projection = model.predict_projection(data.X)
     assert nppe(data.N, projection, data.Pi, data.U) < 0.05
     paper = _fit(data, "state_dependent", n_basis=24, refine=False)
@@ -201,6 +203,25 @@ def test_where_the_two_row_objectives_disagree_the_refinement_chooses_s(tmp_path
     assert paper.constraint_.row_counts_ == {"ns": 3, "combined": 2}
     paper.save(tmp_path / "model.npz")  # both runs' S are saved with the model
     assert cclearn.load(tmp_path / "model.npz").constraint_.row_counts_ == {"ns": 3, "combined": 2}
+
+
+def test_strong_task_directions_are_a_floor_under_the_refinements_s():
+    """Planes in R^7 with S = 3 from 30 trajectories: the 32 smooth functions absorb part
+    of the third row's task motion, and the refinement's rule keeps two rows, but three
+    local directions carry the task variation (the third 0.069 of it). S is then step
+    2's own (eq. (9)'s run kept 3, eq. (7)'s 6), its model and its warnings, refined."""
+    data = make_point_on_surface(30, 7, "plane", n_constraints=3, random_state=0)
+    model = _fit(data, "state_dependent", n_basis=32)
+    assert model.refinement_["row_counts"] == {"ns": 6, "combined": 3}
+    assert model.refinement_["rank_rule"] == 2
+    assert model.refinement_["task_span_floor"] == 3
+    assert model.n_constraints_ == 3 == model.constraint_.n_constraints_
+    assert model.constraint_.row_counts_ == {"ns": 6, "combined": 3}  # step 2's model
+    by_hand = _fit(data, "state_dependent", n_basis=32, refine=False).refine_fit(data.X, data.U)
+    np.testing.assert_array_equal(
+        model.predict_projection(data.X), by_hand.predict_projection(data.X)
+    )
+    assert nppe(data.N, model.predict_projection(data.X), data.Pi, data.U) < 0.6
 
 
 _ARM_THREAD_SCRIPT = """

@@ -44,7 +44,9 @@ enough for constant kinds, Q = 2, data without ũ_ts, and a fixed S (eq. (9) bel
 where eq. (7)'s rows on step 1's components tilt; eq. (7) from Q − 1 on):
 :meth:`ConstraintModel._fit_rows`. The bound counts an error direction of a shrunken
 ũ_ns as task motion (planes in R^5 with S = 1); where the two runs found different S,
-``ProjectionLearner`` therefore lets its refinement choose (``row_counts_``). Where eq.
+``ProjectionLearner`` therefore lets its refinement choose (``row_counts_``), above a
+floor of the directions that carry much of the task variation (``STRONG_TASK_SHARE``),
+which no error of step 1 was measured to carry. Where eq.
 (7)'s rows are returned they are the model of ``objective="ns"``, bit for bit, so the
 paper's experiments (all with S = Q − 1) fit as the paper's Algorithm 1 does.
 

@@ -40,10 +40,11 @@ from ._refine import (
     RANK_SHARE,
     REFINABLE_KINDS,
     doubtful_rejection,
+    first_rows,
     refine_rank,
     refine_with_null_space,
 )
-from ._step2 import IdentifiabilityWarning
+from ._step2 import STRONG_TASK_SHARE, IdentifiabilityWarning, task_span_rank
 from ._validation import (
     check_actions,
     check_choice,
@@ -140,7 +141,10 @@ default="state_dependent"
         ``objective="auto"`` found different S (``row_counts_``), the refinement chooses S
         as ``"rank"`` does, from the rows of the run that kept more (step 2's rule is
         misled where step 1's ũ_ns has shrunk; ``refinement_["row_counts"]`` records
-        both runs' S). ``"rank"`` refines as ``True`` and also chooses S
+        both runs' S), but never fewer rows than the local directions that carry
+        ``STRONG_TASK_SHARE`` of the task variation (``cclearn._step2.task_span_rank``;
+        the rule's S and that floor are ``refinement_["rank_rule"]`` and
+        ``["task_span_floor"]``). ``"rank"`` refines as ``True`` and also chooses S
         by the refinement (:func:`cclearn._refine.refine_rank`): step 2 is fitted again
         with every vector, and its first 1, 2, … are refined while each further one
         takes out of Ñ u motion that is not a smooth function of x (``RANK_SHARE``); an
@@ -220,7 +224,9 @@ default="state_dependent"
         ``rank_energies`` (the refined unexplained share E and Σ‖Ñ u‖² / Σ‖u‖² with 0,
         1, … rows, as tried) and
         ``step2_n_constraints`` (the S of step 2's own rule), and the same where the
-        refinement chose between step 2's two runs, with their S as ``row_counts``; None
+        refinement chose between step 2's two runs, with their S as ``row_counts``,
+        the rule's S as ``rank_rule`` and the floor of strong task directions as
+        ``task_span_floor``; None
         when not refined.
     constraint_ : ConstraintModel or ClosedFormConstraint
         Fitted step 2.
@@ -517,7 +523,7 @@ default="state_dependent"
             U_ts, U_ns = self.null_space_.decompose(X, U)
             arbitrated = _rows_to_arbitrate(self.constraint_, X, U_ns, U_ts)
         if arbitrated is not None:
-            result = self._arbitrate(X, U, arbitrated)
+            result, floor = self._arbitrate(X, U, arbitrated)
         elif self.refine == "rank" and self.constraint_.n_constraints is None:
             result = self._refine_rank(X, U)
         else:
@@ -546,6 +552,8 @@ default="state_dependent"
                 self.refinement_["step2_n_constraints"] = step2_n_constraints
             if arbitrated is not None:
                 self.refinement_["row_counts"] = dict(row_counts)
+                # S by the refinement's rule, and the floor of strong task directions
+                self.refinement_["rank_rule"], self.refinement_["task_span_floor"] = floor
         self._set_iterations()
         return self
 
@@ -555,21 +563,39 @@ default="state_dependent"
 
         Where that is step 2's own S, step 2's model is refined as it would be without
         the choice (the same model and warnings, bit for bit); else the first S rows of
-        ``full``, with the warnings of ``refine="rank"`` about them. Returns the
-        refinement, with the choice's ``rank_costs`` and ``rank_energies``.
+        ``full``, with the warnings of ``refine="rank"`` about them. S is at least the
+        number of local directions that carry :data:`STRONG_TASK_SHARE` of the task
+        variation (``task_span_rank``; at most the rows of ``full``; not where step 2
+        warned), which where it raises S replaces the rule's warnings. Returns the
+        refinement, with the choice's
+        ``rank_costs`` and ``rank_energies``, and (the rule's S, the floor).
         """
         step2 = self.constraint_
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", IdentifiabilityWarning)
             trace = self._refine_rank(X, U, full, update_null_space=False)
+        chosen = int(self.constraint_.n_constraints_)
+        # a floor: the directions that carry a large share of the task variation are
+        # constraint directions whatever the rule says (the rule can take a row's motion
+        # for smooth where the basis is rich for the data: R^7, S = 3, 30 trajectories);
+        # not where step 2 warned, that its rows are within the noise or the like: there
+        # the task variation is not task motion alone (noise moved the floor above S)
+        floor = chosen
+        if step2.identifiability_ is None:
+            strong = task_span_rank(step2.task_span_, STRONG_TASK_SHARE)
+            floor = min(strong, full.n_constraints_)
+        if floor > chosen:
+            self.constraint_ = first_rows(full, floor)
+            self.constraint_.identifiability_ = step2.identifiability_
         if self.constraint_.n_constraints_ == step2.n_constraints_:
             self.constraint_ = step2
-        else:
+        elif floor <= chosen:
             for warning in caught:
                 warnings.warn(warning.message, stacklevel=4)  # at the caller of fit
+        self.n_constraints_ = int(self.constraint_.n_constraints_)
         result = self._refine_step2(X, U)
         result.rank_costs, result.rank_energies = trace.rank_costs, trace.rank_energies
-        return result
+        return result, (chosen, floor)
 
     def _refine_step2(self, X, U):
         """The refinement of ``constraint_`` as it is, S kept (:mod:`cclearn._refine`)."""

@@ -237,6 +237,17 @@ TASK_SPAN_SHARE = 0.005
 #: arm, at least 7.9 times (``benchmarks/task_span.py``).
 TASK_SPAN_CONTRAST = 4.0
 
+#: :func:`task_span_rank` with this share instead of :data:`TASK_SPAN_SHARE`: the
+#: directions that carry so much of the task variation that no error of step 1 passes for
+#: them, a floor under the S that the refinement chooses where step 2's two runs disagree
+#: (:class:`cclearn.ProjectionLearner`). Measured on noise-free planes of the grid of
+#: ``benchmarks/noise_contrast.py`` (2 seeds; Q, S = 3, 1; 4, 1; 5, 1; 5, 2; 7, 2; 7, 3):
+#: an error direction of step 1's ũ_ns carried at most 0.013 (R^5, S = 1, where ũ_ns
+#: shrinks), a constraint direction at least 0.044 (the third of R^7 with S = 3 from 30
+#: trajectories, which the refinement's rule drops; 0.069 on the other seed); the share
+#: sits between the two, about 2 times from each.
+STRONG_TASK_SHARE = 0.025
+
 
 def task_span_spectrum(
     variation: NDArray[np.float64], features: NDArray[np.float64]
@@ -274,12 +285,12 @@ def task_span_spectrum(
     return totals / whole if whole > 0 else totals
 
 
-def task_span_rank(spectrum: NDArray[np.float64]) -> int:
+def task_span_rank(spectrum: NDArray[np.float64], share: float = TASK_SPAN_SHARE) -> int:
     """A lower bound on S from the task variation: the local directions it moves along.
 
     ũ_ts^⊥ lies in the row space of A(x), so every direction of ``spectrum`` (of
     :func:`task_span_spectrum`) that carries task variation is a constraint direction.
-    A direction counts where its share is at least :data:`TASK_SPAN_SHARE` and
+    A direction counts where its share is at least ``share`` and
     :data:`TASK_SPAN_CONTRAST` times the weakest direction's (noise moves along every
     direction alike). The weakest direction never counts, so the bound is at most Q − 1.
     Smoothing over states where the rows turn can make a few rows look like more (on a
@@ -287,7 +298,7 @@ def task_span_rank(spectrum: NDArray[np.float64]) -> int:
     """
     if spectrum.size < 2:
         return 0
-    floor = max(TASK_SPAN_SHARE, TASK_SPAN_CONTRAST * float(spectrum[0]))
+    floor = max(share, TASK_SPAN_CONTRAST * float(spectrum[0]))
     return int(np.count_nonzero(spectrum[1:] >= floor))
 
 
