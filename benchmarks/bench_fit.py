@@ -1,7 +1,12 @@
 """Time full ProjectionLearner fits at the sizes of the issue's speed targets, the
 closed-form step 2 on the same arm data, and a PolicyLearner fit.
 
-Run on demand:  python benchmarks/bench_fit.py [--repeats 5] [--skip-large]
+Run on demand:  python benchmarks/bench_fit.py [--repeats 5] [--skip-large] [--memory]
+
+``--memory`` instead fits the arm once at 2,500, 10,000, 25,000, 50,000 and 100,000 points,
+each in its own process, and prints the peak resident memory before and after the fit
+(the fit's share, and that share per 10,000 points: memory linear in N keeps it level or
+falling).
 
 The ``-threads`` cases fit the same models with ``n_jobs=2`` (step 1's fold paths and the
 screening of starts in two threads; ``benchmarks/fit_threads.py`` alternates the two
@@ -110,6 +115,49 @@ def run_case(case: str, repeats: int) -> dict:
     }
 
 
+def memory_case(n_trajectories: int) -> dict:
+    """One default fit of the arm from ``n_trajectories`` × 50 points: seconds, and the
+    process's peak resident memory before the fit (imports and data) and after it."""
+    from cclearn import ProjectionLearner
+    from cclearn.systems import make_arm
+
+    data = make_arm("xz", n_trajectories=n_trajectories, random_state=0)
+    before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    start = time.perf_counter()
+    model = ProjectionLearner(n_basis=100, random_state=0).fit(data.X, data.U)
+    seconds = time.perf_counter() - start
+    after = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    return {
+        "points": len(data.X),
+        "seconds": seconds,
+        "before_mb": before,
+        "peak_mb": after,
+        "n_constraints": int(model.n_constraints_),
+    }
+
+
+def memory_table(trajectories: list[int]) -> None:
+    """Peak memory against N, each fit in its own process (``--memory``)."""
+    print("| points N | fit s | S found | peak MB before the fit | peak MB | fit's MB | "
+          "fit's MB per 10,000 points |")  # fmt: skip
+    print("|---|---|---|---|---|---|---|")
+    for count in trajectories:
+        out = subprocess.run(
+            [sys.executable, __file__, "--memory-case", str(count)],
+            check=True,
+            capture_output=True,
+            text=True,
+        ).stdout
+        row = json.loads(out.strip().splitlines()[-1])
+        grown = row["peak_mb"] - row["before_mb"]
+        print(
+            f"| {row['points']:,} | {row['seconds']:.1f} | {row['n_constraints']} | "
+            f"{row['before_mb']:.0f} | {row['peak_mb']:.0f} | {grown:.0f} | "
+            f"{grown / row['points'] * 1e4:.1f} |",
+            flush=True,
+        )
+
+
 def _found(values: list[int]) -> str:
     return "-" if values and values[0] < 0 else str(sorted(set(values)))
 
@@ -118,10 +166,22 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--skip-large", action="store_true")
+    parser.add_argument(
+        "--memory",
+        action="store_true",
+        help="instead: peak memory of one arm fit at N = 2,500 to 100,000 points",
+    )
     parser.add_argument("--case", choices=sorted(CASES), help=argparse.SUPPRESS)
+    parser.add_argument("--memory-case", type=int, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.case:  # child process: one case, JSON on stdout
         print(json.dumps(run_case(args.case, args.repeats)))
+        return
+    if args.memory_case:  # child process: one fit, JSON on stdout
+        print(json.dumps(memory_case(args.memory_case)))
+        return
+    if args.memory:
+        memory_table([50, 200, 500, 1000, 2000])
         return
     rows = []
     for case in CASES:
