@@ -15,6 +15,7 @@ from cclearn._noise_check import (
     row_contrasts,
     task_contrasts,
     warn_if_no_null_space,
+    warn_if_rows_beyond_task_span,
     warn_if_rows_within_noise,
     warn_if_task_variation_within_noise,
     within_noise,
@@ -236,6 +237,74 @@ def test_a_row_of_noise_beside_a_true_row_is_flagged():
     assert np.max(contrasts) > NOISE_CONTRAST > np.min(contrasts)
     assert [w.message.reason for w in caught] == ["rows within the noise"]
     assert model.constraint_.identifiability_ == "rows within the noise"
+
+
+def _noisy_plane(n_trajectories, n_action, n_constraints, sigma, seed):
+    """A plane of the grid of benchmarks/noise_contrast.py, with its noise."""
+    data = make_point_on_surface(
+        n_trajectories, n_action, n_constraints=n_constraints, random_state=seed
+    )
+    rng = np.random.default_rng([seed, 1])
+    scale = sigma * np.sqrt(np.mean(np.sum(data.U**2, axis=1)))
+    return data, data.U + scale * rng.standard_normal(data.U.shape)
+
+
+@pytest.mark.parametrize(
+    ("spectrum", "n_constraints", "warns"),
+    [
+        # noise along every direction, one direction standing out: two rows are one too many
+        ([0.0464, 0.0652, 0.0852, 0.8032], 2, True),
+        ([0.0464, 0.0652, 0.0852, 0.8032], 1, False),
+        # two directions standing out of the noise: two rows are what it shows
+        ([0.011, 0.018, 0.281, 0.69], 2, False),
+        ([0.011, 0.018, 0.281, 0.69], 3, True),
+        # noise-free: the weakest direction holds almost nothing, no check
+        ([1e-5, 1e-4, 0.2, 0.8], 3, False),
+        # no direction stands out (a sphere's turning row, noise-free): nothing to say
+        ([0.2, 0.3, 0.5], 1, False),
+    ],
+)
+def test_rows_beyond_the_standing_task_directions_warn_where_noise_moves_everywhere(
+    spectrum, n_constraints, warns
+):
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", IdentifiabilityWarning)
+        reason = warn_if_rows_beyond_task_span(n_constraints, np.array(spectrum))
+    assert (reason == "rows within the noise") is warns
+    assert len(caught) == int(warns)
+    if warns:
+        assert f"S = {n_constraints} may be too high" in str(caught[0].message)
+    assert warn_if_rows_beyond_task_span(2, None) is None
+
+
+def test_a_row_of_noise_whose_task_contrast_passes_is_flagged_by_the_task_span():
+    """A plane in R^4 (S = 1, 30 trajectories) with noise of 5 % of the RMS action, seed
+    0: step 2 keeps a second row whose task contrast passes (2.56 > 2), but the task
+    variation moves along every direction and only one stands out of it."""
+    data, U = _noisy_plane(30, 4, 1, 0.05, 0)
+    with pytest.warns(IdentifiabilityWarning, match="rows within the noise") as caught:
+        model = ProjectionLearner(n_basis=20, random_state=0).fit(data.X, U)
+    assert model.n_constraints_ == 2
+    assert np.min(model.constraint_.task_contrasts_) > NOISE_CONTRAST
+    assert [w.message.reason for w in caught] == ["rows within the noise"]
+    assert "only 1 of them" in str(caught[0].message)
+    assert caught[0].filename == __file__
+    assert model.constraint_.identifiability_ == "rows within the noise"
+
+
+def test_a_row_the_refinement_adds_is_held_against_the_task_span():
+    """A plane in R^5 (S = 3, 100 trajectories) with noise of 10 % of the RMS action, seed
+    0: step 2's runs disagree, step 2 keeps 3 rows, silently, and the refinement's rule
+    takes a fourth for its non-smooth motion; three directions stand out of the task
+    variation, so the S returned is flagged."""
+    data, U = _noisy_plane(100, 5, 3, 0.1, 0)
+    with pytest.warns(IdentifiabilityWarning, match="rows within the noise") as caught:
+        model = ProjectionLearner(n_basis=24, random_state=0).fit(data.X, U)
+    assert model.refinement_["step2_n_constraints"] == 3
+    assert model.n_constraints_ == 4
+    assert [w.message.reason for w in caught] == ["rows within the noise"]
+    assert "S = 4 may be too high" in str(caught[0].message)
+    assert caught[0].filename == __file__
 
 
 @pytest.mark.parametrize("n_action, seed", [(2, 0), (3, 1), (3, 2)])

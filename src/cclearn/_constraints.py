@@ -75,7 +75,11 @@ from sklearn.utils.validation import check_is_fitted
 
 from ._base import ActionEstimator
 from ._kinds import ConstraintKind, Design, make_kind
-from ._noise_check import task_contrasts, warn_if_task_variation_within_noise
+from ._noise_check import (
+    task_contrasts,
+    warn_if_rows_beyond_task_span,
+    warn_if_task_variation_within_noise,
+)
 from ._objectives import OBJECTIVES, objective_terms, vector_residuals
 from ._optimize import (
     LMResult,
@@ -536,6 +540,10 @@ default="state_dependent"
             if self.identifiability_ is None:
                 self.identifiability_ = warn_if_task_variation_within_noise(
                     self.task_contrasts_, stacklevel=2
+                )
+            if self.identifiability_ is None:  # more rows than the task variation shows
+                self.identifiability_ = warn_if_rows_beyond_task_span(
+                    len(kept), self.task_span_, stacklevel=2
                 )
         self.n_iter_ = sum(vector.n_iter for vector in fitted)
         self.stop_reason_ = summarise_reasons([v.reason for v in fitted if v.reason is not None])

@@ -54,6 +54,21 @@ directions (the toy with 6 or 8 basis functions, S right: NPPE medians 1.7 and 0
 carry task variation of their own (the shrunken ũ_ns of the limitations guide) and
 pass. :class:`~cclearn.ClosedFormConstraint` weighs its rows the same way.
 
+Where step 2 measured how the task variation spreads over local directions
+(``task_span_``, :func:`cclearn._step2.task_span_spectrum`: the runs of
+``objective="auto"`` that need it), the S returned is also held against it
+(:func:`warn_if_rows_beyond_task_span`): where even the weakest direction carries
+``TASK_SPAN_SHARE`` of the variation, so that something moves along every direction
+alike, a row beyond the directions that carry ``TASK_SPAN_CONTRAST`` times the weakest's
+share is one the noise may have set. Where none stands out, the check is silent: rows
+that turn with x spread the smoothed moments over every direction too (a sphere in R^3,
+noise-free). On the noisy planes of ``benchmarks/noise_contrast.py --groups grid --seeds
+2`` the S-th strongest direction of every fit with S right carried at least 5.7 times
+the weakest's share, of every fit with S too high at most 4.5 times (all but one below
+4; that one its task contrast flags), and of the nine wrong fits that the task contrasts
+passed at most 1.84 times; no noise-free fit or fit at σ = 0.01 keeps more rows than its
+standing directions.
+
 Every fit that chose S is checked for S = Q: a fit that took every direction for a
 constraint leaves no null space (Ñ = 0), and when step 1 found null-space motion carrying
 at least :data:`NULL_SPACE_SHARE` of the action energy it contradicts it (reason ``"no
@@ -70,7 +85,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ._refine import non_smooth_energy, rbf_smooth_functions, refinement_smooth_functions
-from ._step2 import IdentifiabilityWarning
+from ._step2 import (
+    TASK_SPAN_CONTRAST,
+    TASK_SPAN_SHARE,
+    IdentifiabilityWarning,
+    task_span_rank,
+)
 from ._threads import single_threaded_blas
 
 __all__ = [
@@ -83,6 +103,7 @@ __all__ = [
     "row_contrasts",
     "smooth_bases",
     "task_contrasts",
+    "warn_if_rows_beyond_task_span",
     "warn_if_task_variation_within_noise",
     "warn_if_no_null_space",
     "warn_if_rows_within_noise",
@@ -232,6 +253,41 @@ def warn_if_task_variation_within_noise(
         f"{NOISE_CONTRAST:g} times). {_NOISE_PASSES} Rows far from the constraint leave its "
         "task motion in the free directions too. Check the noise level of the data, try "
         "more basis functions for step 1, or give n_constraints."
+    )
+    return _warn(message, ROWS_WITHIN_NOISE, stacklevel)
+
+
+def warn_if_rows_beyond_task_span(
+    n_constraints: int, spectrum: NDArray[np.float64] | None, stacklevel: int = 2
+) -> str | None:
+    """Warn (:class:`~cclearn.IdentifiabilityWarning`) when a fit keeps more rows than the
+    local directions that stand out of the task variation, where that variation moves
+    along every direction (the module notes).
+
+    Parameters
+    ----------
+    n_constraints : int
+        S as the fit returns it.
+    spectrum : ndarray of shape (n_action,) or None
+        Step 2's ``task_span_`` (:func:`cclearn._step2.task_span_spectrum`); None: no
+        check.
+    stacklevel : int, default=2
+        As in :func:`warn_if_task_variation_within_noise`, and so is what it returns.
+    """
+    if spectrum is None or spectrum.size < 2 or spectrum[0] < TASK_SPAN_SHARE:
+        return None  # the weakest direction holds almost nothing: no noise to pass for S
+    standing = task_span_rank(spectrum)
+    if n_constraints <= standing or standing == 0:
+        # none standing out says nothing: noise alone (the task contrasts weigh that), or
+        # rows that turn with x, whose smoothed moments spread over every direction (a
+        # sphere in R^3 with S = 1, noise-free: the weakest carries 0.14–0.2)
+        return None
+    message = (
+        f"S = {n_constraints} may be too high (rows within the noise): the task variation "
+        f"moves along every local direction (the weakest carries {spectrum[0]:.2g} of it), "
+        f"and only {standing} of them carry {TASK_SPAN_CONTRAST:g} times the weakest's "
+        f"share, fewer than the rows kept. {_NOISE_PASSES} Check the noise level of the "
+        "data, record more demonstrations, or give n_constraints."
     )
     return _warn(message, ROWS_WITHIN_NOISE, stacklevel)
 

@@ -32,6 +32,7 @@ from ._noise_check import (
     rejected_row_contrast,
     smooth_bases,
     warn_if_no_null_space,
+    warn_if_rows_beyond_task_span,
     warn_if_rows_within_noise,
 )
 from ._null_space import NullSpaceComponent, _candidates
@@ -479,6 +480,13 @@ default="state_dependent"
                 self.n_constraints_, self.n_action_, null_space_share, stacklevel=2
             )
             if reason is not None and self.constraint_.identifiability_ is None:
+                self.constraint_.identifiability_ = reason
+            if self.constraint_.identifiability_ is None and refine:
+                # the S returned, where the refinement may have changed step 2's, against
+                # step 2's measure of the task variation (where it made one)
+                reason = warn_if_rows_beyond_task_span(
+                    self.n_constraints_, getattr(constraint, "task_span_", None), stacklevel=2
+                )
                 self.constraint_.identifiability_ = reason
         return self
 
