@@ -67,7 +67,7 @@ noise-free). On the noisy planes of ``benchmarks/noise_contrast.py --groups grid
 the weakest's share, of every fit with S too high at most 4.5 times (all but one below
 4; that one its task contrast flags), and of the nine wrong fits that the task contrasts
 passed at most 1.84 times; no noise-free fit or fit at σ = 0.01 keeps more rows than its
-standing directions.
+standing directions (``benchmarks/task_span_grid.py``).
 
 Every fit that chose S is checked for S = Q: a fit that took every direction for a
 constraint leaves no null space (Ñ = 0), and when step 1 found null-space motion carrying

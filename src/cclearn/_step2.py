@@ -241,11 +241,11 @@ TASK_SPAN_CONTRAST = 4.0
 #: directions that carry so much of the task variation that no error of step 1 passes for
 #: them, a floor under the S that the refinement chooses where step 2's two runs disagree
 #: (:class:`cclearn.ProjectionLearner`). Measured on the 32 noise-free plane fits of the
-#: grid of ``benchmarks/noise_contrast.py`` (``task_span_`` of step 2): an error direction
-#: of step 1's ũ_ns carried at most 0.013 (R^5, S = 1, where ũ_ns shrinks), a constraint
-#: direction at least 0.044 (the third of R^7 with S = 3 from 30 trajectories, which the
-#: refinement's rule drops; 0.069 on the other seed); at σ = 0.01, 0.015 and 0.045. The
-#: share sits between the two, about 2 times from each.
+#: grid of ``benchmarks/noise_contrast.py`` (``benchmarks/task_span_grid.py``): an error
+#: direction of step 1's ũ_ns carried at most 0.013 (R^5, S = 1, where ũ_ns shrinks), a
+#: constraint direction at least 0.044 (the third of R^7 with S = 3 from 30 trajectories,
+#: which the refinement's rule drops; 0.069 on the other seed); at σ = 0.01, 0.015 and
+#: 0.045. The share sits between the two, about 2 times from each.
 STRONG_TASK_SHARE = 0.025
 
 
