@@ -136,19 +136,21 @@ def memory_case(n_trajectories: int) -> dict:
     }
 
 
+def _child(*arguments: str) -> dict:
+    """This script run again in its own process with ``arguments``; its last line, JSON."""
+    out = subprocess.run(
+        [sys.executable, __file__, *arguments], check=True, capture_output=True, text=True
+    ).stdout
+    return json.loads(out.strip().splitlines()[-1])
+
+
 def memory_table(trajectories: list[int]) -> None:
     """Peak memory against N, each fit in its own process (``--memory``)."""
     print("| points N | fit s | S found | peak MB before the fit | peak MB | fit's MB | "
           "fit's MB per 10,000 points |")  # fmt: skip
     print("|---|---|---|---|---|---|---|")
     for count in trajectories:
-        out = subprocess.run(
-            [sys.executable, __file__, "--memory-case", str(count)],
-            check=True,
-            capture_output=True,
-            text=True,
-        ).stdout
-        row = json.loads(out.strip().splitlines()[-1])
+        row = _child("--memory-case", str(count))
         grown = row["peak_mb"] - row["before_mb"]
         print(
             f"| {row['points']:,} | {row['seconds']:.1f} | {row['n_constraints']} | "
@@ -189,13 +191,7 @@ def main() -> None:
         if large and args.skip_large:
             continue
         repeats = 1 if large else args.repeats
-        out = subprocess.run(
-            [sys.executable, __file__, "--case", case, "--repeats", str(repeats)],
-            check=True,
-            capture_output=True,
-            text=True,
-        ).stdout
-        rows.append(json.loads(out.strip().splitlines()[-1]))
+        rows.append(_child("--case", case, "--repeats", str(repeats)))
     print("| case | runs | median s | min s | max s | S found | peak memory MB |")
     print("|---|---|---|---|---|---|---|")
     for row in rows:

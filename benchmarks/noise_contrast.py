@@ -113,6 +113,12 @@ def fit(X, U, truth=None, **params):
     return model, (rho, row_contrasts(rows, U, spectral.left[:, :k])), error, reasons
 
 
+def grid_planes() -> list[tuple[int, int, float, int]]:
+    """The planes of the ``grid`` group: (Q, S, σ, trajectories)."""
+    return [(q, s_true, sigma, n_traj) for q, s_true in GRID
+            for sigma in GRID_NOISE for n_traj in (30, 100)]  # fmt: skip
+
+
 def grid_fit(surface, q: int, s_true: int, sigma: float, n_trajectories: int, seed: int,
              objective: str = "auto"):  # fmt: skip
     """One fit of the ``grid`` group (the defaults, with rows fitted on ``objective``), as
@@ -213,8 +219,7 @@ def main() -> None:
                     label = f"planes, Q = {q}, σ = {sigma}, {name}"
                     case(label, s_true, make, n_basis=N_BASIS[q], **params)
     if "grid" in args.groups:
-        cases = [("plane", q, s_true, sigma, n_traj) for q, s_true in GRID
-                 for sigma in GRID_NOISE for n_traj in (30, 100)]  # fmt: skip
+        cases = [("plane", *case) for case in grid_planes()]
         cases += [("sphere", q, 1, sigma, 30) for q in (3, 5) for sigma in (0.0, 0.01)]
         run = Parallel(n_jobs=args.jobs)  # n_jobs=1: in this process, one fit after another
         tally, raised = Counter(), []

@@ -28,7 +28,7 @@ import numpy as np
 from joblib import Parallel, delayed
 
 sys.path.insert(0, str(Path(__file__).parent))
-from noise_contrast import GRID, GRID_NOISE, N_BASIS, noisy  # noqa: E402
+from noise_contrast import GRID_NOISE, N_BASIS, grid_planes, noisy  # noqa: E402
 
 from cclearn import IdentifiabilityWarning, ProjectionLearner  # noqa: E402
 from cclearn._noise_check import ROWS_WITHIN_NOISE  # noqa: E402
@@ -67,8 +67,7 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=2)
     parser.add_argument("--jobs", type=int, default=2)
     args = parser.parse_args()
-    cases = [(q, s, sigma, n, seed) for q, s in GRID for sigma in GRID_NOISE
-             for n in (30, 100) for seed in range(args.seeds)]  # fmt: skip
+    cases = [(*plane, seed) for plane in grid_planes() for seed in range(args.seeds)]
     fits = Parallel(n_jobs=args.jobs)(delayed(grid_fit)(*case) for case in cases)
     fits = [f for f in fits if f["span"] is not None]  # one run of step 2: no spectrum
     print("| σ | fits | largest error-direction share | smallest constraint-direction share |")

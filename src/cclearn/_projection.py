@@ -594,6 +594,8 @@ default="state_dependent"
             floor = min(strong, full.n_constraints_)
         if floor > chosen:
             self.constraint_ = first_rows(full, floor)
+            # step 2's None (the floor applies only there), not that of a refit ``full``,
+            # whose warnings were silenced
             self.constraint_.identifiability_ = step2.identifiability_
         if self.constraint_.n_constraints_ == step2.n_constraints_:
             self.constraint_ = step2
