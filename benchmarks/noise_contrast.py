@@ -30,7 +30,9 @@ Groups:
   trajectories, σ = 0 and 0.01); it ends with the count of fits flagged ("rows within
   the noise") among those with S right and those with S wrong, per noise level, and
   the fits where the floor of strong task directions raised the S that the refinement's
-  rule chose between step 2's runs (``refinement_["rank_rule"]``, ``["task_span_floor"]``);
+  rule chose between step 2's runs (``refinement_["rank_rule"]``, ``["task_span_floor"]``),
+  and those where the S found was lowered to the directions that stand out of noisy task
+  variation (``refinement_["task_span_cap"]``);
   ``--objective`` chooses the rows' objective (default ``"auto"``, the library's;
   ``--objective ns`` fits them with eq. (7) alone, the paper's);
 * ``sphere``: a point on the unit sphere in R^3 (30 trajectories, noise-free), the
@@ -136,7 +138,9 @@ def grid_fit(surface, q: int, s_true: int, sigma: float, n_trajectories: int, se
     )
     refinement = model.refinement_ or {}
     choice = (refinement.get("rank_rule"), refinement.get("task_span_floor"))
-    reduced = SimpleNamespace(n_constraints_=model.n_constraints_, choice=choice)
+    reduced = SimpleNamespace(
+        n_constraints_=model.n_constraints_, choice=choice, cap=refinement.get("task_span_cap")
+    )
     return reduced, rhos, error, reasons
 
 
@@ -222,7 +226,7 @@ def main() -> None:
         cases = [("plane", *case) for case in grid_planes()]
         cases += [("sphere", q, 1, sigma, 30) for q in (3, 5) for sigma in (0.0, 0.01)]
         run = Parallel(n_jobs=args.jobs)  # n_jobs=1: in this process, one fit after another
-        tally, raised = Counter(), []
+        tally, raised, capped = Counter(), [], []
         for surface, q, s_true, sigma, n_traj in cases:
             start = time.perf_counter()
             todo = [(surface, q, s_true, sigma, n_traj, seed, args.objective) for seed in seeds]
@@ -233,6 +237,8 @@ def main() -> None:
                 rule, floor = model.choice
                 if floor is not None and floor > rule:
                     raised.append((label, seed, rule, floor, model.n_constraints_))
+                if model.cap is not None:
+                    capped.append((label, seed, *model.cap, s_true))
                 key = (surface, sigma, model.n_constraints_ == s_true)
                 tally[key + ("fits",)] += 1
                 tally[key + ("flagged",)] += ROWS_WITHIN_NOISE in reasons
@@ -251,6 +257,12 @@ def main() -> None:
         print("|---|---|---|---|---|")
         for label, seed, rule, floor, found in raised:
             print(f"| {label} | {seed} | {rule} | {floor} | {found} |")
+        # where the S found was above the directions standing out of noisy task variation
+        right = sum(kept == s_true for *_, kept, s_true in capped)
+        print(f"\nS lowered to the standing task directions in {len(capped)} fits, right in "
+              f"{right}:\n\n| case | seed | S found | S kept |\n|---|---|---|---|")  # fmt: skip
+        for label, seed, found, kept, _ in capped:
+            print(f"| {label} | {seed} | {found} | {kept} |")
     if "sphere" in args.groups:
 
         def make(seed):

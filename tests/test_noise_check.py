@@ -21,6 +21,8 @@ from cclearn._noise_check import (
     within_noise,
 )
 from cclearn._refine import non_smooth_energy
+from cclearn._step2 import task_span_rank
+from cclearn.metrics import nppe
 from cclearn.systems import make_point_on_surface, make_toy
 
 
@@ -221,22 +223,55 @@ def test_algorithm_1_rows_within_the_noise_warn_on_the_weakest():
         assert warn_if_task_variation_within_noise(np.array([np.inf])) is None
 
 
-def test_a_row_of_noise_beside_a_true_row_is_flagged():
-    """A plane in R^4 (S = 1) with noise of 10 % of the RMS action: the defaults keep a
-    strong row and noise beside it (S = 2). Only the weakest row is within the noise, and
-    weighing the strongest (the earlier rule) would not have warned."""
+def _plane_r4_with_noise():
+    """A plane in R^4 (S = 1) with noise of 10 % of the RMS action."""
     data = make_point_on_surface(30, 4, n_constraints=1, random_state=2)
     rng = np.random.default_rng([2, 1])
     U = data.U + 0.1 * np.sqrt(np.mean(np.sum(data.U**2, axis=1))) * (
         rng.standard_normal(data.U.shape)
     )
+    return data, U
+
+
+def test_a_row_of_noise_beside_a_true_row_is_flagged():
+    """The paper's two steps (``refine=False``) keep a strong row and noise beside it
+    (S = 2). Only the weakest row is within the noise, and weighing the strongest (the
+    earlier rule) would not have warned."""
+    data, U = _plane_r4_with_noise()
     with pytest.warns(IdentifiabilityWarning, match="rows within the noise") as caught:
-        model = ProjectionLearner(n_basis=20, random_state=2).fit(data.X, U)
-    assert model.n_constraints_ > 1
+        model = ProjectionLearner(n_basis=20, random_state=2, refine=False).fit(data.X, U)
+    assert model.n_constraints_ == 2
     contrasts = model.constraint_.task_contrasts_
     assert np.max(contrasts) > NOISE_CONTRAST > np.min(contrasts)
     assert [w.message.reason for w in caught] == ["rows within the noise"]
     assert model.constraint_.identifiability_ == "rows within the noise"
+
+
+def test_the_defaults_keep_the_rows_standing_out_of_the_noise(tmp_path):
+    """The same data with the defaults: step 2's two rows are more than the one direction
+    that stands out of the task variation, so the refinement keeps step 2's first row
+    (S = 1, right), and one warning says so in place of step 2's, which was about S = 2."""
+    data, U = _plane_r4_with_noise()
+    with pytest.warns(IdentifiabilityWarning, match="lowered from the 2 rows") as caught:
+        model = ProjectionLearner(n_basis=20, random_state=2).fit(data.X, U)
+    assert model.n_constraints_ == 1 == model.constraint_.n_constraints_
+    assert model.refinement_["task_span_cap"] == [2, 1]
+    assert [w.message.reason for w in caught] == ["rows within the noise"]
+    assert model.constraint_.identifiability_ == "rows within the noise"
+    assert task_span_rank(model.constraint_.task_span_) == 1
+    # the row kept is the constraint: NPPE far below that of the two rows
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", IdentifiabilityWarning)
+        paper = ProjectionLearner(n_basis=20, random_state=2, refine=False).fit(data.X, U)
+    errors = [nppe(data.N, m.predict_projection(data.X), data.Pi, data.U) for m in (model, paper)]
+    assert errors[0] < min(0.02, 0.25 * errors[1])  # 0.0091 against 0.074
+    model.save(tmp_path / "capped.npz")
+    loaded = cclearn.load(tmp_path / "capped.npz")
+    assert loaded.refinement_["task_span_cap"] == [2, 1]
+    assert loaded.constraint_.identifiability_ == "rows within the noise"
+    np.testing.assert_array_equal(
+        loaded.predict_projection(data.X), model.predict_projection(data.X)
+    )
 
 
 def _noisy_plane(n_trajectories, n_action, n_constraints, sigma, seed):
@@ -280,31 +315,41 @@ def test_rows_beyond_the_standing_task_directions_warn_where_noise_moves_everywh
 def test_a_row_of_noise_whose_task_contrast_passes_is_flagged_by_the_task_span():
     """A plane in R^4 (S = 1, 30 trajectories) with noise of 5 % of the RMS action, seed
     0: step 2 keeps a second row whose task contrast passes (2.56 > 2), but the task
-    variation moves along every direction and only one stands out of it."""
+    variation moves along every direction and only one stands out of it. The paper's
+    steps (``refine=False``) keep both rows and say so; the defaults keep the one."""
     data, U = _noisy_plane(30, 4, 1, 0.05, 0)
     with pytest.warns(IdentifiabilityWarning, match="rows within the noise") as caught:
-        model = ProjectionLearner(n_basis=20, random_state=0).fit(data.X, U)
+        model = ProjectionLearner(n_basis=20, random_state=0, refine=False).fit(data.X, U)
     assert model.n_constraints_ == 2
     assert np.min(model.constraint_.task_contrasts_) > NOISE_CONTRAST
     assert [w.message.reason for w in caught] == ["rows within the noise"]
     assert "only 1 of them" in str(caught[0].message)
     assert caught[0].filename == __file__
     assert model.constraint_.identifiability_ == "rows within the noise"
+    with pytest.warns(IdentifiabilityWarning, match="lowered from the 2 rows") as caught:
+        model = ProjectionLearner(n_basis=20, random_state=0).fit(data.X, U)
+    assert model.n_constraints_ == 1
+    assert model.refinement_["task_span_cap"] == [2, 1]
+    assert [w.message.reason for w in caught] == ["rows within the noise"]
+    assert caught[0].filename == __file__
 
 
-def test_a_row_the_refinement_adds_is_held_against_the_task_span():
+def test_a_row_the_refinement_adds_is_taken_back_by_the_task_span():
     """A plane in R^5 (S = 3, 100 trajectories) with noise of 10 % of the RMS action, seed
     0: step 2's runs disagree, step 2 keeps 3 rows, silently, and the refinement's rule
     takes a fourth for its non-smooth motion; three directions stand out of the task
-    variation, so the S returned is flagged."""
+    variation, so S goes back to step 2's 3 (flagged: the rule and the spectrum differ)."""
     data, U = _noisy_plane(100, 5, 3, 0.1, 0)
     with pytest.warns(IdentifiabilityWarning, match="rows within the noise") as caught:
         model = ProjectionLearner(n_basis=24, random_state=0).fit(data.X, U)
     assert model.refinement_["step2_n_constraints"] == 3
-    assert model.n_constraints_ == 4
+    assert model.refinement_["rank_rule"] == 4
+    assert model.refinement_["task_span_cap"] == [4, 3]
+    assert model.n_constraints_ == 3 == model.constraint_.n_constraints_
     assert [w.message.reason for w in caught] == ["rows within the noise"]
-    assert "S = 4 may be too high" in str(caught[0].message)
+    assert "S = 3, lowered from the 4 rows found" in str(caught[0].message)
     assert caught[0].filename == __file__
+    assert nppe(data.N, model.predict_projection(data.X), data.Pi, data.U) < 0.1  # 0.061
 
 
 @pytest.mark.parametrize("n_action, seed", [(2, 0), (3, 1), (3, 2)])

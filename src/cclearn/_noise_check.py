@@ -69,11 +69,20 @@ the weakest's share, of every fit with S too high at most 4.5 times (all but one
 passed at most 1.84 times; no noise-free fit or fit at σ = 0.01 keeps more rows than its
 standing directions (``benchmarks/task_span_grid.py``).
 
+``ProjectionLearner``, where it refines (the default) and chose S, goes one step further
+(:func:`task_span_cap`): where S is above the standing directions under such noise, it
+keeps the first rows only, as many as stand out, and warns that it did
+(:func:`warn_of_task_span_cap`, same reason). On the noisy planes of the grid with seeds
+0 to 3 that took S right from 47 to 118 of 128 fits, 58 of 64 on seeds 2 and 3, which
+took no part in setting the check (``python benchmarks/noise_contrast.py --groups grid
+--seeds 4``). It costs rows along which the task never moves (b = 0), which noise hides
+in the same way; the warning says so.
+
 Every fit that chose S is checked for S = Q: a fit that took every direction for a
 constraint leaves no null space (Ñ = 0), and when step 1 found null-space motion carrying
 at least :data:`NULL_SPACE_SHARE` of the action energy it contradicts it (reason ``"no
-null space left"``). The choice of S is not changed: the warnings say S may be too high,
-and why.
+null space left"``). Apart from ``ProjectionLearner``'s cap above, the choice of S is not
+changed: the warnings say S may be too high, and why.
 """
 
 from __future__ import annotations
@@ -103,7 +112,9 @@ __all__ = [
     "row_contrasts",
     "smooth_bases",
     "task_contrasts",
+    "task_span_cap",
     "warn_if_rows_beyond_task_span",
+    "warn_of_task_span_cap",
     "warn_if_task_variation_within_noise",
     "warn_if_no_null_space",
     "warn_if_rows_within_noise",
@@ -257,6 +268,35 @@ def warn_if_task_variation_within_noise(
     return _warn(message, ROWS_WITHIN_NOISE, stacklevel)
 
 
+def task_span_cap(n_constraints: int, spectrum: NDArray[np.float64] | None) -> int | None:
+    """The number of local directions that stand out of the task variation, where
+    ``n_constraints`` rows are more than they and that variation moves along every
+    direction; else None (the module notes).
+
+    Parameters
+    ----------
+    n_constraints : int
+        S as a fit found it.
+    spectrum : ndarray of shape (n_action,) or None
+        Step 2's ``task_span_`` (:func:`cclearn._step2.task_span_spectrum`); None: no
+        measure, so None.
+
+    Returns
+    -------
+    int or None
+        ``task_span_rank(spectrum)``, from 1 to ``n_constraints`` − 1, or None.
+    """
+    if spectrum is None or spectrum.size < 2 or spectrum[0] < TASK_SPAN_SHARE:
+        return None  # the weakest direction holds almost nothing: no noise to pass for S
+    standing = task_span_rank(spectrum)
+    if n_constraints <= standing or standing == 0:
+        # none standing out says nothing: noise alone (the task contrasts weigh that), or
+        # rows that turn with x, whose smoothed moments spread over every direction (a
+        # sphere in R^3 with S = 1, noise-free: the weakest carries 0.14–0.2)
+        return None
+    return standing
+
+
 def warn_if_rows_beyond_task_span(
     n_constraints: int, spectrum: NDArray[np.float64] | None, stacklevel: int = 2
 ) -> str | None:
@@ -274,13 +314,8 @@ def warn_if_rows_beyond_task_span(
     stacklevel : int, default=2
         As in :func:`warn_if_task_variation_within_noise`, and so is what it returns.
     """
-    if spectrum is None or spectrum.size < 2 or spectrum[0] < TASK_SPAN_SHARE:
-        return None  # the weakest direction holds almost nothing: no noise to pass for S
-    standing = task_span_rank(spectrum)
-    if n_constraints <= standing or standing == 0:
-        # none standing out says nothing: noise alone (the task contrasts weigh that), or
-        # rows that turn with x, whose smoothed moments spread over every direction (a
-        # sphere in R^3 with S = 1, noise-free: the weakest carries 0.14–0.2)
+    standing = task_span_cap(n_constraints, spectrum)
+    if standing is None:
         return None
     message = (
         f"S = {n_constraints} may be too high (rows within the noise): the task variation "
@@ -288,6 +323,35 @@ def warn_if_rows_beyond_task_span(
         f"and only {standing} of them carry {TASK_SPAN_CONTRAST:g} times the weakest's "
         f"share, fewer than the rows kept. {_NOISE_PASSES} Check the noise level of the "
         "data, record more demonstrations, or give n_constraints."
+    )
+    return _warn(message, ROWS_WITHIN_NOISE, stacklevel)
+
+
+def warn_of_task_span_cap(
+    found: int, kept: int, spectrum: NDArray[np.float64], stacklevel: int = 2
+) -> str:
+    """Warn (:class:`~cclearn.IdentifiabilityWarning`) that a fit kept ``kept`` of the
+    ``found`` rows, those of the local directions that stand out of the task variation
+    (:func:`task_span_cap`); returns the reason, ``"rows within the noise"``.
+
+    Parameters
+    ----------
+    found, kept : int
+        S before and after the cap.
+    spectrum : ndarray of shape (n_action,)
+        Step 2's ``task_span_``.
+    stacklevel : int, default=2
+        As in :func:`warn_if_task_variation_within_noise`.
+    """
+    message = (
+        f"S = {kept}, lowered from the {found} rows found (rows within the noise): the task "
+        f"variation moves along every local direction (the weakest carries "
+        f"{spectrum[0]:.2g} of it), and only {kept} of them carry {TASK_SPAN_CONTRAST:g} "
+        f"times the weakest's share; the rows beyond them were taken for noise. "
+        f"{_NOISE_PASSES} With noise this large S can still be off by a row, and a "
+        "constraint row along which the task never moves (b = 0 in every demonstration) "
+        "looks like noise too: check the noise level of the data, record more "
+        "demonstrations, or give n_constraints."
     )
     return _warn(message, ROWS_WITHIN_NOISE, stacklevel)
 

@@ -31,9 +31,11 @@ from ._noise_check import (
     ROWS_WITHIN_NOISE,
     rejected_row_contrast,
     smooth_bases,
+    task_span_cap,
     warn_if_no_null_space,
     warn_if_rows_beyond_task_span,
     warn_if_rows_within_noise,
+    warn_of_task_span_cap,
 )
 from ._null_space import NullSpaceComponent, _candidates
 from ._persistence import persist_state, restore_state
@@ -145,7 +147,15 @@ default="state_dependent"
         both runs' S), but never fewer rows than the local directions that carry
         ``STRONG_TASK_SHARE`` of the task variation (``cclearn._step2.task_span_rank``;
         the rule's S and that floor are ``refinement_["rank_rule"]`` and
-        ``["task_span_floor"]``). ``"rank"`` refines as ``True`` and also chooses S
+        ``["task_span_floor"]``). With either, too, where S was chosen and noise moves
+        the task variation along every local direction (the weakest carries
+        ``TASK_SPAN_SHARE`` of it), S is lowered to the number of directions that stand
+        out of it (``TASK_SPAN_CONTRAST`` times the weakest's share), the first rows of
+        those found; an :class:`~cclearn.IdentifiabilityWarning` ("rows within the
+        noise") says so, in place of step 2's warnings about its rows, and
+        ``refinement_["task_span_cap"]`` holds the S found and the S kept (beyond the
+        paper: on noisy planes Algorithm 1 takes rows of noise). ``"rank"`` refines as
+        ``True`` and also chooses S
         by the refinement (:func:`cclearn._refine.refine_rank`): step 2 is fitted again
         with every vector, and its first 1, 2, … are refined while each further one
         takes out of Ñ u motion that is not a smooth function of x (``RANK_SHARE``); an
@@ -227,7 +237,8 @@ default="state_dependent"
         ``step2_n_constraints`` (the S of step 2's own rule), and the same where the
         refinement chose between step 2's two runs, with their S as ``row_counts``,
         the rule's S as ``rank_rule`` and the floor of strong task directions as
-        ``task_span_floor``; None
+        ``task_span_floor``; where S was lowered to the directions standing out of noisy
+        task variation, ``task_span_cap`` ([the S found, the S kept]); None
         when not refined.
     constraint_ : ConstraintModel or ClosedFormConstraint
         Fitted step 2.
@@ -463,7 +474,13 @@ default="state_dependent"
         _log.info("step 2: constraint (%s, %s)", constraint.kind, _method_of(constraint))
         # step 2's warnings point at the caller's line; with refine="rank" the refinement
         # chooses S and weighs its own rows
-        _fit_step2(constraint, X, U_ns, U_ts, weigh_rows=not chooses_rank, stacklevel=2)
+        # where the refinement may lower S to the directions standing out of the task
+        # variation (_cap_at_task_span), step 2's warnings that its rows are within the
+        # noise wait for the S returned: the cap's own warning replaces them
+        caps = refine and self.refine != "rank" and constraint.n_constraints is None
+        deferred = _fit_step2(
+            constraint, X, U_ns, U_ts, weigh_rows=not chooses_rank, defer=caps, stacklevel=2
+        )
         self.null_space_ = null_space
         self.constraint_ = constraint
         self._copy_names(null_space, constraint)
@@ -475,6 +492,9 @@ default="state_dependent"
             self.refine_fit(X, U)
         else:
             self._set_iterations()
+        if self.refinement_ is None or "task_span_cap" not in self.refinement_:
+            for warning in deferred:
+                warnings.warn(warning.message, stacklevel=2)
         if constraint.n_constraints is None:  # S was chosen: is a null space left?
             reason = warn_if_no_null_space(
                 self.n_constraints_, self.n_action_, null_space_share, stacklevel=2
@@ -525,16 +545,18 @@ default="state_dependent"
         # against the noise stands: rows within the noise say that the noise is large
         # enough to pass for task motion, whichever S is kept
         row_counts = getattr(self.constraint_, "row_counts_", None)
-        arbitrated = None
+        arbitrated = capped = None
         chooses = self.refine is True or self.refine == "auto"
         if chooses and row_counts and len(set(row_counts.values())) > 1:
             U_ts, U_ns = self.null_space_.decompose(X, U)
             arbitrated = _rows_to_arbitrate(self.constraint_, X, U_ns, U_ts)
         if arbitrated is not None:
-            result, floor = self._arbitrate(X, U, arbitrated)
+            result, floor, capped = self._arbitrate(X, U, arbitrated)
         elif self.refine == "rank" and self.constraint_.n_constraints is None:
             result = self._refine_rank(X, U)
         else:
+            if chooses and self.constraint_.n_constraints is None:
+                capped = self._cap_at_task_span(self.constraint_, self.constraint_, 4)
             result = self._refine_step2(X, U)
         self.refinement_ = None  # no constraint: Ñ = I, nothing to refine
         if result is not None:
@@ -562,6 +584,9 @@ default="state_dependent"
                 self.refinement_["row_counts"] = dict(row_counts)
                 # S by the refinement's rule, and the floor of strong task directions
                 self.refinement_["rank_rule"], self.refinement_["task_span_floor"] = floor
+            if capped is not None:
+                # the S found (the rule's or step 2's) and the S kept
+                self.refinement_["task_span_cap"] = list(capped)
         self._set_iterations()
         return self
 
@@ -574,9 +599,11 @@ default="state_dependent"
         ``full``, with the warnings of ``refine="rank"`` about them. S is at least the
         number of local directions that carry :data:`STRONG_TASK_SHARE` of the task
         variation (``task_span_rank``; at most the rows of ``full``; not where step 2
-        warned), which where it raises S replaces the rule's warnings. Returns the
-        refinement, with the choice's
-        ``rank_costs`` and ``rank_energies``, and (the rule's S, the floor).
+        warned), which where it raises S replaces the rule's warnings, and at most the
+        directions standing out of noisy task variation (:meth:`_cap_at_task_span`),
+        whose warning replaces them too. Returns the refinement, with the choice's
+        ``rank_costs`` and ``rank_energies``, (the rule's S, the floor), and (the S
+        found, the S kept) or None.
         """
         step2 = self.constraint_
         with warnings.catch_warnings(record=True) as caught:
@@ -597,15 +624,47 @@ default="state_dependent"
             # step 2's None (the floor applies only there), not that of a refit ``full``,
             # whose warnings were silenced
             self.constraint_.identifiability_ = step2.identifiability_
-        if self.constraint_.n_constraints_ == step2.n_constraints_:
+        # then a cap, the directions that stand out of noisy task variation (at least
+        # the floor: its share is the higher); its warning replaces the rule's
+        capped = self._cap_at_task_span(step2, full, 5)
+        if self.constraint_.n_constraints_ == step2.n_constraints_ and capped is None:
             self.constraint_ = step2
-        elif floor <= chosen:
+        elif floor <= chosen and capped is None:
             for warning in caught:
                 warnings.warn(warning.message, stacklevel=4)  # at the caller of fit
         self.n_constraints_ = int(self.constraint_.n_constraints_)
         result = self._refine_step2(X, U)
         result.rank_costs, result.rank_energies = trace.rank_costs, trace.rank_energies
-        return result, (chosen, floor)
+        return result, (chosen, floor), capped
+
+    def _cap_at_task_span(self, step2, rows_from, stacklevel: int) -> tuple[int, int] | None:
+        """Keep only the first rows of ``rows_from``, as many as the local directions that
+        stand out of the task variation, where the S found is more and that variation
+        moves along every direction (:func:`cclearn._noise_check.task_span_cap`): noise
+        then passes for task motion, and Algorithm 1 and the refinement's rule take rows
+        of it. Beyond the paper. On the noisy planes of ``benchmarks/noise_contrast.py
+        --groups grid`` (σ = 0.05 and 0.1 of RMS(u), 4 seeds) it takes S right from 47
+        to 118 of 128 fits (seeds 0 and 1, on whose spectra the check was set: 25 to 60;
+        seeds 2 and 3: 22 to 58); noise-free and at σ = 0.01 it never applied there. A
+        row along which the task never moves (b = 0) is dropped too where noise is this
+        large, which the warning says. Not where step 2 gave another reason than rows
+        within the noise. Warns (``stacklevel`` of the warning, from here) and returns
+        (the S found, the S kept), or None where nothing changed.
+        """
+        if step2.identifiability_ not in (None, ROWS_WITHIN_NOISE):
+            return None
+        found = int(self.constraint_.n_constraints_)
+        spectrum = getattr(step2, "task_span_", None)
+        kept = task_span_cap(found, spectrum)
+        if kept is None:
+            return None
+        _log.info("S lowered from %d to %d, the directions standing out of the noise", found, kept)
+        self.constraint_ = step2 if kept == step2.n_constraints_ else first_rows(rows_from, kept)
+        self.constraint_.identifiability_ = warn_of_task_span_cap(
+            found, kept, spectrum, stacklevel=stacklevel
+        )
+        self.n_constraints_ = kept
+        return found, kept
 
     def _refine_step2(self, X, U):
         """The refinement of ``constraint_`` as it is, S kept (:mod:`cclearn._refine`)."""
@@ -757,7 +816,9 @@ default="state_dependent"
         self._set_iterations()
 
 
-def _fit_step2(constraint, X, U_ns, U_ts, *, weigh_rows: bool, stacklevel: int) -> None:
+def _fit_step2(
+    constraint, X, U_ns, U_ts, *, weigh_rows: bool, defer: bool, stacklevel: int
+) -> list:
     """Fit step 2 and raise its :class:`IdentifiabilityWarning` again from the caller of
     ``ProjectionLearner.fit`` (``stacklevel`` as for :func:`warnings.warn` from ``fit``),
     so that they point at the user's line, not at cclearn's; other warnings pass on as
@@ -765,19 +826,26 @@ def _fit_step2(constraint, X, U_ns, U_ts, *, weigh_rows: bool, stacklevel: int) 
 
     Without ``weigh_rows`` (``refine="rank"``) step 2's check of its rows against the
     noise is dropped: it is about an S that the refinement then replaces, and the
-    refinement weighs its own rows.
+    refinement weighs its own rows. With ``defer`` those warnings are returned instead of
+    raised, for ``fit`` to raise once S is final; the list is empty otherwise.
     """
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", IdentifiabilityWarning)
         constraint.fit(X, U_ns, U_ts)
     if not weigh_rows and constraint.identifiability_ == ROWS_WITHIN_NOISE:
         constraint.identifiability_ = None
+    deferred = []
     for warning in caught:
         if not issubclass(warning.category, IdentifiabilityWarning):
             warnings.warn_explicit(warning.message, warning.category, warning.filename,
                                    warning.lineno)  # fmt: skip
-        elif weigh_rows or warning.message.reason != ROWS_WITHIN_NOISE:
+        elif warning.message.reason != ROWS_WITHIN_NOISE:
             warnings.warn(warning.message, stacklevel=stacklevel + 1)
+        elif defer and weigh_rows:
+            deferred.append(warning)
+        elif weigh_rows:
+            warnings.warn(warning.message, stacklevel=stacklevel + 1)
+    return deferred
 
 
 def _rows_to_arbitrate(step2, X, U_ns, U_ts):
