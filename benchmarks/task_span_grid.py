@@ -15,6 +15,11 @@ that use the spectrum:
   and too low, how many there are, how many warned ("rows within the noise", any check),
   how many keep more rows than the directions that stand out of the spectrum, and the
   range of the S-th strongest direction's share over the weakest's.
+
+The S recorded is the one returned, so since ``ProjectionLearner`` lowers S to the
+standing directions under noise (``refinement_["task_span_cap"]``) a fit keeps more rows
+than they only where that cap did not apply; the figures quoted for the check were
+measured before the cap.
 """
 
 from __future__ import annotations

@@ -14,6 +14,7 @@ from cclearn._noise_check import (
     rejected_row_contrast,
     row_contrasts,
     task_contrasts,
+    task_span_cap,
     warn_if_no_null_space,
     warn_if_rows_beyond_task_span,
     warn_if_rows_within_noise,
@@ -310,6 +311,11 @@ def test_rows_beyond_the_standing_task_directions_warn_where_noise_moves_everywh
     if warns:
         assert f"S = {n_constraints} may be too high" in str(caught[0].message)
     assert warn_if_rows_beyond_task_span(2, None) is None
+    # ProjectionLearner's cap applies exactly where the check warns, to the standing count
+    cap = task_span_cap(n_constraints, np.array(spectrum))
+    assert cap == (task_span_rank(np.array(spectrum)) if warns else None)
+    assert cap is None or 1 <= cap < n_constraints
+    assert task_span_cap(2, None) is None
 
 
 def test_a_row_of_noise_whose_task_contrast_passes_is_flagged_by_the_task_span():
