@@ -224,21 +224,11 @@ def test_algorithm_1_rows_within_the_noise_warn_on_the_weakest():
         assert warn_if_task_variation_within_noise(np.array([np.inf])) is None
 
 
-def _plane_r4_with_noise():
-    """A plane in R^4 (S = 1) with noise of 10 % of the RMS action."""
-    data = make_point_on_surface(30, 4, n_constraints=1, random_state=2)
-    rng = np.random.default_rng([2, 1])
-    U = data.U + 0.1 * np.sqrt(np.mean(np.sum(data.U**2, axis=1))) * (
-        rng.standard_normal(data.U.shape)
-    )
-    return data, U
-
-
 def test_a_row_of_noise_beside_a_true_row_is_flagged():
     """The paper's two steps (``refine=False``) keep a strong row and noise beside it
     (S = 2). Only the weakest row is within the noise, and weighing the strongest (the
     earlier rule) would not have warned."""
-    data, U = _plane_r4_with_noise()
+    data, U = _noisy_plane(30, 4, 1, 0.1, 2)  # a plane in R^4, S = 1, noise 10 %
     with pytest.warns(IdentifiabilityWarning, match="rows within the noise") as caught:
         model = ProjectionLearner(n_basis=20, random_state=2, refine=False).fit(data.X, U)
     assert model.n_constraints_ == 2
@@ -252,7 +242,7 @@ def test_the_defaults_keep_the_rows_standing_out_of_the_noise(tmp_path):
     """The same data with the defaults: step 2's two rows are more than the one direction
     that stands out of the task variation, so the refinement keeps step 2's first row
     (S = 1, right), and one warning says so in place of step 2's, which was about S = 2."""
-    data, U = _plane_r4_with_noise()
+    data, U = _noisy_plane(30, 4, 1, 0.1, 2)  # a plane in R^4, S = 1, noise 10 %
     with pytest.warns(IdentifiabilityWarning, match="lowered from the 2 rows") as caught:
         model = ProjectionLearner(n_basis=20, random_state=2).fit(data.X, U)
     assert model.n_constraints_ == 1 == model.constraint_.n_constraints_

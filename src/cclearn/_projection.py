@@ -477,7 +477,7 @@ default="state_dependent"
         # where the refinement may lower S to the directions standing out of the task
         # variation (_cap_at_task_span), step 2's warnings that its rows are within the
         # noise wait for the S returned: the cap's own warning replaces them
-        caps = refine and self.refine != "rank" and constraint.n_constraints is None
+        caps = refine and self._chooses_s() and constraint.n_constraints is None
         deferred = _fit_step2(
             constraint, X, U_ns, U_ts, weigh_rows=not chooses_rank, defer=caps, stacklevel=2
         )
@@ -502,8 +502,9 @@ default="state_dependent"
             if reason is not None and self.constraint_.identifiability_ is None:
                 self.constraint_.identifiability_ = reason
             if self.constraint_.identifiability_ is None and refine:
-                # the S returned, where the refinement may have changed step 2's, against
-                # step 2's measure of the task variation (where it made one)
+                # the S returned against step 2's measure of the task variation (where
+                # it made one); only refine="rank" can still keep more rows than stand
+                # out of it: elsewhere _cap_at_task_span has lowered such an S
                 reason = warn_if_rows_beyond_task_span(
                     self.n_constraints_, getattr(constraint, "task_span_", None), stacklevel=2
                 )
@@ -546,7 +547,7 @@ default="state_dependent"
         # enough to pass for task motion, whichever S is kept
         row_counts = getattr(self.constraint_, "row_counts_", None)
         arbitrated = capped = None
-        chooses = self.refine is True or self.refine == "auto"
+        chooses = self._chooses_s()
         if chooses and row_counts and len(set(row_counts.values())) > 1:
             U_ts, U_ns = self.null_space_.decompose(X, U)
             arbitrated = _rows_to_arbitrate(self.constraint_, X, U_ns, U_ts)
@@ -589,6 +590,12 @@ default="state_dependent"
                 self.refinement_["task_span_cap"] = list(capped)
         self._set_iterations()
         return self
+
+    def _chooses_s(self) -> bool:
+        """Whether the refinement, where ``fit`` runs it, may change step 2's S: choose
+        between step 2's runs (``_arbitrate``) and cap it (``_cap_at_task_span``);
+        ``refine="rank"`` chooses S its own way."""
+        return self.refine is True or self.refine == "auto"
 
     def _arbitrate(self, X, U, full):
         """S where step 2's two runs disagreed, chosen as ``refine="rank"`` chooses it
@@ -839,11 +846,9 @@ def _fit_step2(
         if not issubclass(warning.category, IdentifiabilityWarning):
             warnings.warn_explicit(warning.message, warning.category, warning.filename,
                                    warning.lineno)  # fmt: skip
-        elif warning.message.reason != ROWS_WITHIN_NOISE:
-            warnings.warn(warning.message, stacklevel=stacklevel + 1)
-        elif defer and weigh_rows:
+        elif defer and warning.message.reason == ROWS_WITHIN_NOISE:
             deferred.append(warning)
-        elif weigh_rows:
+        elif weigh_rows or warning.message.reason != ROWS_WITHIN_NOISE:
             warnings.warn(warning.message, stacklevel=stacklevel + 1)
     return deferred
 
