@@ -481,3 +481,20 @@ def test_the_command_line_prints_each_rows_contrast_and_the_warning(tmp_path):
     assert line.endswith(", ".join(f"{v:.3g}" for v in model.constraint_.task_contrasts_))
     warning = result.stderr.strip().splitlines()
     assert len(warning) == 1 and warning[0].startswith("cclearn: warning: S = 1 may be too high")
+
+
+def test_the_refinement_may_choose_no_row_where_step_2s_runs_disagree():
+    """Free motion in R^5 (S = 0, 30 trajectories) with noise of 1 % of the RMS action,
+    seed 1: step 2's runs keep 1 and 2 rows, and the refinement's rule, choosing between
+    them, keeps none. The fit returns S = 0, Ñ = I, with the choice recorded (it raised
+    AttributeError until the rule's S = 0 had a refinement of its own)."""
+    data, U = _noisy_plane(30, 5, 0, 0.01, 1)
+    with pytest.warns(IdentifiabilityWarning, match="rows within the noise"):
+        model = ProjectionLearner(n_basis=24, random_state=1).fit(data.X, U)
+    assert model.n_constraints_ == 0 == model.constraint_.n_constraints_
+    assert model.refinement_["row_counts"] == {"ns": 1, "combined": 2}
+    assert model.refinement_["rank_rule"] == 0
+    assert model.refinement_["reason"] == "no_constraint"
+    np.testing.assert_allclose(
+        model.predict_projection(data.X[:3]), np.broadcast_to(np.eye(5), (3, 5, 5))
+    )

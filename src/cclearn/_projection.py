@@ -641,6 +641,8 @@ default="state_dependent"
                 warnings.warn(warning.message, stacklevel=4)  # at the caller of fit
         self.n_constraints_ = int(self.constraint_.n_constraints_)
         result = self._refine_step2(X, U)
+        if result is None:  # S = 0 (the rule kept no row): nothing to refine, the rule's record
+            return trace, (chosen, floor), capped
         result.rank_costs, result.rank_energies = trace.rank_costs, trace.rank_energies
         return result, (chosen, floor), capped
 
