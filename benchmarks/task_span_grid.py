@@ -10,7 +10,8 @@ that use the spectrum:
 
 * ``STRONG_TASK_SHARE`` (the floor under the S the refinement chooses): per noise level,
   the largest share of an error direction (the weakest Q − S directions, S the truth) and
-  the smallest share of a constraint direction;
+  the smallest share of a constraint direction; and the range of the weakest direction's
+  share, against which ``NOISY_SPAN_SHARE`` tells noise that moves along every direction;
 * ``warn_if_rows_beyond_task_span``: per noise level and for fits with S right, too high
   and too low, how many there are, how many warned ("rows within the noise", any check),
   how many keep more rows than the directions that stand out of the spectrum, and the
@@ -75,13 +76,16 @@ def main() -> None:
     cases = [(*plane, seed) for plane in grid_planes() for seed in range(args.seeds)]
     fits = Parallel(n_jobs=args.jobs)(delayed(grid_fit)(*case) for case in cases)
     fits = [f for f in fits if f["span"] is not None]  # one run of step 2: no spectrum
-    print("| σ | fits | largest error-direction share | smallest constraint-direction share |")
-    print("|---|---|---|---|")
+    print("| σ | fits | largest error-direction share | smallest constraint-direction share "
+          "| weakest direction's share (NOISY_SPAN_SHARE) |")  # fmt: skip
+    print("|---|---|---|---|---|")
     for sigma in GRID_NOISE:
         level = [f for f in fits if f["sigma"] == sigma]
         error = max(f["span"][f["q"] - f["s_true"] - 1] for f in level)
         constraint = min(f["span"][f["q"] - f["s_true"]] for f in level)
-        print(f"| {sigma} | {len(level)} | {error:.3g} | {constraint:.3g} |")
+        weakest = [f["span"][0] for f in level]
+        print(f"| {sigma} | {len(level)} | {error:.3g} | {constraint:.3g} "
+              f"| {min(weakest):.2g} – {max(weakest):.2g} |")  # fmt: skip
     print("\n| σ | S | fits | warned | S above the standing directions | "
           "S-th strongest / weakest share |")  # fmt: skip
     print("|---|---|---|---|---|---|")

@@ -10,6 +10,8 @@ import cclearn
 from cclearn import ConstraintModel, IdentifiabilityWarning, ProjectionLearner
 from cclearn._noise_check import (
     NOISE_CONTRAST,
+    QUIET_MOTION_SHARE,
+    motion_beyond,
     noise_contrast,
     rejected_row_contrast,
     row_contrasts,
@@ -19,6 +21,7 @@ from cclearn._noise_check import (
     warn_if_rows_beyond_task_span,
     warn_if_rows_within_noise,
     warn_if_task_variation_within_noise,
+    warn_of_task_span_cap,
     within_noise,
 )
 from cclearn._refine import non_smooth_energy
@@ -286,6 +289,10 @@ def _noisy_plane(n_trajectories, n_action, n_constraints, sigma, seed):
         ([0.011, 0.018, 0.281, 0.69], 3, True),
         # noise-free: the weakest direction holds almost nothing, no check
         ([1e-5, 1e-4, 0.2, 0.8], 3, False),
+        # the weakest just above NOISY_SPAN_SHARE (R^5, S = 3, σ = 0.05, seed 3 of the grid:
+        # 0.0045) is noise, just below it (the largest noise-free weakest, 0.00026, ×5) not
+        ([0.00449, 0.00709, 0.11626, 0.28799, 0.58417], 4, True),
+        ([0.0013, 0.0054, 0.1162, 0.2880, 0.5891], 4, False),
         # no direction stands out (a sphere's turning row, noise-free): nothing to say
         ([0.2, 0.3, 0.5], 1, False),
     ],
@@ -330,14 +337,24 @@ def test_a_row_of_noise_whose_task_contrast_passes_is_flagged_by_the_task_span()
     assert caught[0].filename == __file__
 
 
-def test_a_row_the_refinement_adds_is_taken_back_by_the_task_span():
+@pytest.mark.parametrize(
+    ("sigma", "seed", "most_nppe"),
+    [
+        (0.1, 0, 0.1),  # 0.061
+        # the weakest direction carries 0.0045 of the task variation: noise by
+        # NOISY_SPAN_SHARE, not by TASK_SPAN_SHARE (S = 4 and NPPE 0.054 under that gate)
+        (0.05, 3, 0.05),
+    ],
+)
+def test_a_row_the_refinement_adds_is_taken_back_by_the_task_span(sigma, seed, most_nppe):
     """A plane in R^5 (S = 3, 100 trajectories) with noise of 10 % of the RMS action, seed
-    0: step 2's runs disagree, step 2 keeps 3 rows, silently, and the refinement's rule
-    takes a fourth for its non-smooth motion; three directions stand out of the task
-    variation, so S goes back to step 2's 3 (flagged: the rule and the spectrum differ)."""
-    data, U = _noisy_plane(100, 5, 3, 0.1, 0)
+    0 (and 5 %, seed 3): step 2's runs disagree, step 2 keeps 3 rows, silently, and the
+    refinement's rule takes a fourth for its non-smooth motion; three directions stand out
+    of the task variation, so S goes back to step 2's 3 (flagged: the rule and the
+    spectrum differ)."""
+    data, U = _noisy_plane(100, 5, 3, sigma, seed)
     with pytest.warns(IdentifiabilityWarning, match="rows within the noise") as caught:
-        model = ProjectionLearner(n_basis=24, random_state=0).fit(data.X, U)
+        model = ProjectionLearner(n_basis=24, random_state=seed).fit(data.X, U)
     assert model.refinement_["step2_n_constraints"] == 3
     assert model.refinement_["rank_rule"] == 4
     assert model.refinement_["task_span_cap"] == [4, 3]
@@ -345,7 +362,7 @@ def test_a_row_the_refinement_adds_is_taken_back_by_the_task_span():
     assert [w.message.reason for w in caught] == ["rows within the noise"]
     assert "S = 3, lowered from the 4 rows found" in str(caught[0].message)
     assert caught[0].filename == __file__
-    assert nppe(data.N, model.predict_projection(data.X), data.Pi, data.U) < 0.1  # 0.061
+    assert nppe(data.N, model.predict_projection(data.X), data.Pi, data.U) < most_nppe
 
 
 @pytest.mark.parametrize("n_action, seed", [(2, 0), (3, 1), (3, 2)])
@@ -481,6 +498,104 @@ def test_the_command_line_prints_each_rows_contrast_and_the_warning(tmp_path):
     assert line.endswith(", ".join(f"{v:.3g}" for v in model.constraint_.task_contrasts_))
     warning = result.stderr.strip().splitlines()
     assert len(warning) == 1 and warning[0].startswith("cclearn: warning: S = 1 may be too high")
+
+
+#: step 2's spectrum of the plane in R^5 with S = 2, noise-free, 100 trajectories, seed 3
+#: (the grid of benchmarks/noise_contrast.py): a third row found, of step 1's error
+_QUIET_SPECTRUM = np.array([2e-05, 0.00027, 0.00163, 0.29065, 0.70743])
+
+
+@pytest.mark.parametrize(
+    ("motion", "cap"),
+    [
+        (None, None),  # no measure of the motion: no cap without noise
+        (0.28, 2),  # the actions move along the third row: motion the task does not vary
+        (QUIET_MOTION_SHARE * 0.9, None),  # nothing moves along it, as along b = 0: kept
+    ],
+)
+def test_the_cap_without_noise_drops_only_rows_the_actions_move_along(motion, cap):
+    asked = []
+
+    def measure(k):
+        asked.append(k)
+        return motion
+
+    assert task_span_cap(3, _QUIET_SPECTRUM, None if motion is None else measure) == cap
+    assert asked == ([] if motion is None else [2])  # the rows beyond the 2 standing
+    # S at the standing count, or noise along every direction: the motion is not asked
+    noisy = np.array([0.0464, 0.0652, 0.0852, 0.8032])
+    assert task_span_cap(2, _QUIET_SPECTRUM, measure) is None
+    assert task_span_cap(2, noisy, lambda k: 0.0) == 1
+    # and the end-of-fit check, which has no such measure, stays silent without noise
+    assert warn_if_rows_beyond_task_span(3, _QUIET_SPECTRUM) is None
+
+
+def test_the_cap_without_noise_warns_that_the_task_part_may_be_fixed_by_the_state():
+    with pytest.warns(IdentifiabilityWarning, match="task part fixed by the state") as caught:
+        reason = warn_of_task_span_cap(3, 2, _QUIET_SPECTRUM, motion=0.28)
+    assert reason == "task part fixed by the state" == caught[0].message.reason
+    assert "S = 2, lowered from the 3 rows found" in str(caught[0].message)
+    assert "0.28 of their energy per row" in str(caught[0].message)
+
+
+def _motion_beyond_per_sample(rows, U, kept):
+    """motion_beyond by a loop over samples, with least squares: the reference."""
+    total = 0.0
+    for a, u in zip(rows, U, strict=True):
+        if kept:
+            first = a[:kept].T
+            beyond = a[kept:].T - first @ np.linalg.lstsq(first, a[kept:].T, rcond=None)[0]
+        else:
+            beyond = a[kept:].T
+        along = beyond @ np.linalg.lstsq(beyond, u, rcond=None)[0]
+        total += float(along @ along)
+    return total / float(np.sum(U**2)) / (rows.shape[1] - kept)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_motion_beyond_matches_a_loop_over_samples(seed):
+    rng = np.random.default_rng(seed)
+    n_action = int(rng.integers(3, 8))
+    n_rows = int(rng.integers(2, n_action))
+    rows = rng.standard_normal((40, n_rows, n_action))
+    U = rng.standard_normal((40, n_action))
+    rows_before, U_before = rows.copy(), U.copy()
+    for kept in range(n_rows):
+        got = motion_beyond(rows, U, kept)
+        assert got == pytest.approx(_motion_beyond_per_sample(rows, U, kept), rel=1e-10)
+        # the rows' lengths and signs do not matter, the span does
+        scaled = rows * rng.uniform(-3.0, 3.0, size=(40, n_rows, 1))
+        assert motion_beyond(scaled, U, kept) == pytest.approx(got, rel=1e-9)
+    np.testing.assert_array_equal(rows, rows_before)
+    np.testing.assert_array_equal(U, U_before)
+    with pytest.raises(ValueError, match="kept must be from 0 to"):
+        motion_beyond(rows, U, n_rows)
+
+
+def test_motion_beyond_is_zero_along_a_row_nothing_moves_along():
+    """u never moves along e_3 (b = 0 there): the third row carries none of it."""
+    rng = np.random.default_rng(4)
+    U = rng.standard_normal((30, 4))
+    U[:, 2] = 0.0
+    rows = np.broadcast_to(np.eye(4)[:3], (30, 3, 4)).copy()
+    assert motion_beyond(rows, U, 2) == pytest.approx(0.0, abs=1e-15)
+    assert motion_beyond(rows, U, 1) == pytest.approx(np.sum(U[:, 1] ** 2) / np.sum(U**2) / 2)
+
+
+def test_a_noise_free_row_of_step_1_error_is_dropped_where_the_actions_move_along_it():
+    """The plane in R^5 with S = 2 from 100 trajectories, noise-free, seed 3: step 2 keeps
+    a third row, a direction of step 1's error with 0.16 % of the task variation, along
+    which the actions carry about 28 % of their energy. The defaults keep the two rows the
+    task variation shows, and say why."""
+    data = make_point_on_surface(100, 5, n_constraints=2, random_state=3)
+    with pytest.warns(IdentifiabilityWarning, match="task part fixed by the state") as caught:
+        model = ProjectionLearner(n_basis=24, random_state=3).fit(data.X, data.U)
+    assert model.n_constraints_ == 2 == model.constraint_.n_constraints_
+    assert model.refinement_["task_span_cap"] == [3, 2]
+    assert [w.message.reason for w in caught] == ["task part fixed by the state"]
+    assert caught[0].filename == __file__
+    assert model.constraint_.identifiability_ == "task part fixed by the state"
+    assert nppe(data.N, model.predict_projection(data.X), data.Pi, data.U) < 0.05
 
 
 def test_the_refinement_may_choose_no_row_where_step_2s_runs_disagree():

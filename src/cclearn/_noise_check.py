@@ -58,7 +58,7 @@ Where step 2 measured how the task variation spreads over local directions
 (``task_span_``, :func:`cclearn._step2.task_span_spectrum`: the runs of
 ``objective="auto"`` that need it), the S returned is also held against it
 (:func:`warn_if_rows_beyond_task_span`): where even the weakest direction carries
-``TASK_SPAN_SHARE`` of the variation, so that something moves along every direction
+:data:`NOISY_SPAN_SHARE` of the variation, so that something moves along every direction
 alike, a row beyond the directions that carry ``TASK_SPAN_CONTRAST`` times the weakest's
 share is one the noise may have set. Where none stands out, the check is silent: rows
 that turn with x spread the smoothed moments over every direction too (a sphere in R^3,
@@ -78,6 +78,17 @@ took no part in setting the check (``python benchmarks/noise_contrast.py --group
 --seeds 4``). It costs rows along which the task never moves (b = 0), which noise hides
 in the same way; the warning says so.
 
+Without such noise (the weakest direction below :data:`NOISY_SPAN_SHARE`) the same cap
+applies only where the actions move along the rows beyond the standing directions, by
+:data:`QUIET_MOTION_SHARE` of their energy per row (:func:`motion_beyond`): motion that
+is the same in every demonstration through the same states is null-space motion (or a
+task part fixed by the state, which the data cannot tell from it), while along a row
+with b = 0 nothing moves, and such a row is kept. Its warning gives the reason ``"task
+part fixed by the state"``. On the grid's 256 plane fits it lowered one, the only
+noise-free fit with S wrong (R^5, S = 2, 100 trajectories, seed 3: a row of step 1's
+error carrying 0.16 % of the task variation, along which the actions carry 28 % of
+their energy; S = 3 to 2).
+
 Every fit that chose S is checked for S = Q: a fit that took every direction for a
 constraint leaves no null space (Ñ = 0), and when step 1 found null-space motion carrying
 at least :data:`NULL_SPACE_SHARE` of the action energy it contradicts it (reason ``"no
@@ -88,7 +99,7 @@ changed: the warnings say S may be too high, and why.
 from __future__ import annotations
 
 import warnings
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 
 import numpy as np
 from numpy.typing import NDArray
@@ -96,7 +107,6 @@ from numpy.typing import NDArray
 from ._refine import non_smooth_energy, rbf_smooth_functions, refinement_smooth_functions
 from ._step2 import (
     TASK_SPAN_CONTRAST,
-    TASK_SPAN_SHARE,
     IdentifiabilityWarning,
     task_span_rank,
 )
@@ -104,9 +114,13 @@ from ._threads import single_threaded_blas
 
 __all__ = [
     "NOISE_CONTRAST",
+    "NOISY_SPAN_SHARE",
     "NULL_SPACE_SHARE",
+    "QUIET_MOTION_SHARE",
     "RICHER_BASIS",
     "ROWS_WITHIN_NOISE",
+    "TASK_PART_FIXED",
+    "motion_beyond",
     "noise_contrast",
     "rejected_row_contrast",
     "row_contrasts",
@@ -127,6 +141,27 @@ NOISE_CONTRAST = 2.0
 
 #: With S = Q, the share of Σ‖u‖² in step 1's ũ_ns from which Ñ = 0 contradicts it.
 NULL_SPACE_SHARE = 0.01
+
+#: :func:`task_span_cap`: the share of the task variation that the weakest local
+#: direction must carry for the noise to be taken to move along every direction. On the
+#: 256 plane fits of ``benchmarks/noise_contrast.py --groups grid --seeds 4`` the weakest
+#: carried at most 0.00026 noise-free, from 0.0025 at σ = 0.05 of RMS(u), and up to
+#: 0.0029 at σ = 0.01; the share sits 7.7 times above the noise-free fits (a row with
+#: b = 0 is kept there) and below every fit at σ = 0.05. Anywhere from 0.0005 to 0.004 it
+#: lowers the same one fit of those 256 (R^5, S = 3, σ = 0.05, weakest 0.0045: S = 4 to
+#: 3, right) and changes no other (``benchmarks/task_span_grid.py`` prints the shares).
+#: Where one direction is free (the arm of Table 2, noise-free) it holds step 1's error,
+#: up to 0.0031 over 9 fits of ``benchmarks/noise_contrast.py``'s arm group, above this
+#: share; S stays there because both rows stand out (:data:`TASK_SPAN_CONTRAST`).
+NOISY_SPAN_SHARE = 0.002
+
+#: :func:`task_span_cap` below :data:`NOISY_SPAN_SHARE`: the least share of Σ‖u‖², per
+#: row, along the rows beyond the standing directions (outside the span of those kept)
+#: for them to be dropped. Along a constraint row with b = 0 the actions never move
+#: (noise-free: 0; at σ = 0.01 of RMS(u), noise of 1e-4 per direction), along a row of
+#: step 1's error they carry null-space motion: 0.28 on the one plane of the grid's 256
+#: fits where such a row passed (R^5, S = 2, 100 trajectories, noise-free, seed 3).
+QUIET_MOTION_SHARE = 0.01
 
 #: Rows below :data:`NOISE_CONTRAST` on the fit's smooth functions are weighed again on
 #: this many times as many RBFs (at most a quarter of the rows): smooth motion those
@@ -177,6 +212,9 @@ def row_contrasts(
 
 #: The reason (``IdentifiabilityWarning.reason``) of both row checks.
 ROWS_WITHIN_NOISE = "rows within the noise"
+#: The reason of :func:`warn_of_task_span_cap` without noise (as
+#: :func:`cclearn._step2.warn_if_unidentifiable`'s for the whole task part).
+TASK_PART_FIXED = "task part fixed by the state"
 
 #: Why rows of noise pass for constraints, in the warnings' words.
 _NOISE_PASSES = (
@@ -268,10 +306,15 @@ def warn_if_task_variation_within_noise(
     return _warn(message, ROWS_WITHIN_NOISE, stacklevel)
 
 
-def task_span_cap(n_constraints: int, spectrum: NDArray[np.float64] | None) -> int | None:
+def task_span_cap(
+    n_constraints: int,
+    spectrum: NDArray[np.float64] | None,
+    motion: Callable[[int], float] | None = None,
+) -> int | None:
     """The number of local directions that stand out of the task variation, where
     ``n_constraints`` rows are more than they and that variation moves along every
-    direction; else None (the module notes).
+    direction, or (given ``motion``) where the actions move along the rows beyond them;
+    else None (the module notes).
 
     Parameters
     ----------
@@ -280,21 +323,64 @@ def task_span_cap(n_constraints: int, spectrum: NDArray[np.float64] | None) -> i
     spectrum : ndarray of shape (n_action,) or None
         Step 2's ``task_span_`` (:func:`cclearn._step2.task_span_spectrum`); None: no
         measure, so None.
+    motion : callable or None, default=None
+        ``motion(k)``: the share of Σ‖u‖² per row along the rows beyond the first ``k``
+        (:func:`motion_beyond`). Where the weakest direction carries less than
+        :data:`NOISY_SPAN_SHARE`, those rows are dropped only where it is at least
+        :data:`QUIET_MOTION_SHARE`: they carry motion that does not vary between
+        demonstrations, not a row with b = 0, along which nothing moves. None: no cap
+        there.
 
     Returns
     -------
     int or None
         ``task_span_rank(spectrum)``, from 1 to ``n_constraints`` − 1, or None.
     """
-    if spectrum is None or spectrum.size < 2 or spectrum[0] < TASK_SPAN_SHARE:
-        return None  # the weakest direction holds almost nothing: no noise to pass for S
+    if spectrum is None or spectrum.size < 2:
+        return None
     standing = task_span_rank(spectrum)
     if n_constraints <= standing or standing == 0:
         # none standing out says nothing: noise alone (the task contrasts weigh that), or
         # rows that turn with x, whose smoothed moments spread over every direction (a
         # sphere in R^3 with S = 1, noise-free: the weakest carries 0.14–0.2)
         return None
-    return standing
+    if spectrum[0] >= NOISY_SPAN_SHARE:
+        return standing  # noise moves along every direction: rows beyond are noise
+    if motion is not None and motion(standing) >= QUIET_MOTION_SHARE:
+        return standing  # no noise: the rows beyond carry motion the task does not vary
+    return None
+
+
+def motion_beyond(rows: NDArray[np.float64], U: NDArray[np.float64], kept: int) -> float:
+    """The share of Σ‖u‖², per row, along rows ``kept`` + 1 to S outside the span of the
+    first ``kept`` (per sample, summed).
+
+    Parameters
+    ----------
+    rows : ndarray of shape (n_samples, S, n_action)
+        Ã(x_n) (``predict_constraint``).
+    U : ndarray of shape (n_samples, n_action)
+    kept : int
+        From 0 to S − 1.
+
+    Returns
+    -------
+    float
+    """
+    n_rows = rows.shape[1]
+    if not 0 <= kept < n_rows:
+        raise ValueError(f"kept must be from 0 to {n_rows - 1}; got {kept!r}.")
+    beyond = rows[:, kept:, :]
+    with single_threaded_blas():
+        if kept > 0:
+            first, _ = np.linalg.qr(np.transpose(rows[:, :kept, :], (0, 2, 1)))
+            beyond = beyond - np.einsum(
+                "nqk,nrk->nrq", first, np.einsum("nqk,nrq->nrk", first, beyond)
+            )
+        span, _ = np.linalg.qr(np.transpose(beyond, (0, 2, 1)))
+        along = np.einsum("nqr,nq->nr", span, U)
+    total = max(float(np.sum(U**2)), 1e-300)
+    return float(np.sum(along**2)) / total / (n_rows - kept)
 
 
 def warn_if_rows_beyond_task_span(
@@ -328,11 +414,17 @@ def warn_if_rows_beyond_task_span(
 
 
 def warn_of_task_span_cap(
-    found: int, kept: int, spectrum: NDArray[np.float64], stacklevel: int = 2
+    found: int,
+    kept: int,
+    spectrum: NDArray[np.float64],
+    stacklevel: int = 2,
+    motion: float | None = None,
 ) -> str:
     """Warn (:class:`~cclearn.IdentifiabilityWarning`) that a fit kept ``kept`` of the
     ``found`` rows, those of the local directions that stand out of the task variation
-    (:func:`task_span_cap`); returns the reason, ``"rows within the noise"``.
+    (:func:`task_span_cap`); returns the reason, ``"rows within the noise"``, or
+    ``"task part fixed by the state"`` where the weakest direction carries less than
+    :data:`NOISY_SPAN_SHARE`.
 
     Parameters
     ----------
@@ -342,7 +434,22 @@ def warn_of_task_span_cap(
         Step 2's ``task_span_``.
     stacklevel : int, default=2
         As in :func:`warn_if_task_variation_within_noise`.
+    motion : float or None, default=None
+        :func:`motion_beyond` of the rows dropped, named in the message without noise.
     """
+    if spectrum[0] < NOISY_SPAN_SHARE:
+        moved = "" if motion is None else f" ({motion:.2g} of their energy per row)"
+        message = (
+            f"S = {kept}, lowered from the {found} rows found (task part fixed by the "
+            f"state): the task variation stands out along {kept} local directions only, "
+            f"and the actions move along the rows beyond them{moved} in the same way in "
+            "every demonstration through the same states. That is null-space motion, or a "
+            "task part b(x) that is the same function of the state in every "
+            "demonstration, which eq. (5) learn-uns cannot tell apart; the rows the task "
+            f"variation shows are kept. If the other {found - kept} are constraints, give "
+            "n_constraints, or record demonstrations whose targets differ along them."
+        )
+        return _warn(message, TASK_PART_FIXED, stacklevel)
     message = (
         f"S = {kept}, lowered from the {found} rows found (rows within the noise): the task "
         f"variation moves along every local direction (the weakest carries "

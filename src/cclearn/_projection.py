@@ -29,6 +29,7 @@ from ._constraints import ConstraintModel
 from ._noise_check import (
     NOISE_CONTRAST,
     ROWS_WITHIN_NOISE,
+    motion_beyond,
     rejected_row_contrast,
     smooth_bases,
     task_span_cap,
@@ -149,12 +150,16 @@ default="state_dependent"
         the rule's S and that floor are ``refinement_["rank_rule"]`` and
         ``["task_span_floor"]``). With either, too, where S was chosen and noise moves
         the task variation along every local direction (the weakest carries
-        ``TASK_SPAN_SHARE`` of it), S is lowered to the number of directions that stand
-        out of it (``TASK_SPAN_CONTRAST`` times the weakest's share), the first rows of
-        those found; an :class:`~cclearn.IdentifiabilityWarning` ("rows within the
-        noise") says so, in place of step 2's warnings about its rows, and
-        ``refinement_["task_span_cap"]`` holds the S found and the S kept (beyond the
-        paper: on noisy planes Algorithm 1 takes rows of noise). ``"rank"`` refines as
+        ``NOISY_SPAN_SHARE`` of it, ``cclearn._noise_check``), S is lowered to the number
+        of directions that stand out of it (``TASK_SPAN_CONTRAST`` times the weakest's
+        share), the first rows of those found; an :class:`~cclearn.IdentifiabilityWarning`
+        ("rows within the noise") says so, in place of step 2's warnings about its rows,
+        and ``refinement_["task_span_cap"]`` holds the S found and the S kept (beyond the
+        paper: on noisy planes Algorithm 1 takes rows of noise). Without such noise the
+        same cap applies where the actions move along the rows beyond those directions
+        (``QUIET_MOTION_SHARE`` of their energy per row): motion that is the same in
+        every demonstration through a state, which a row with b = 0 never carries; its
+        warning gives the reason "task part fixed by the state". ``"rank"`` refines as
         ``True`` and also chooses S
         by the refinement (:func:`cclearn._refine.refine_rank`): step 2 is fitted again
         with every vector, and its first 1, 2, … are refined while each further one
@@ -557,7 +562,7 @@ default="state_dependent"
             result = self._refine_rank(X, U)
         else:
             if chooses and self.constraint_.n_constraints is None:
-                capped = self._cap_at_task_span(self.constraint_, self.constraint_, 4)
+                capped = self._cap_at_task_span(self.constraint_, self.constraint_, X, U, 4)
             result = self._refine_step2(X, U)
         self.refinement_ = None  # no constraint: Ñ = I, nothing to refine
         if result is not None:
@@ -633,7 +638,7 @@ default="state_dependent"
             self.constraint_.identifiability_ = step2.identifiability_
         # then a cap, the directions that stand out of noisy task variation (at least
         # the floor: its share is the higher); its warning replaces the rule's
-        capped = self._cap_at_task_span(step2, full, 5)
+        capped = self._cap_at_task_span(step2, full, X, U, 5)
         if self.constraint_.n_constraints_ == step2.n_constraints_ and capped is None:
             self.constraint_ = step2
         elif floor <= chosen and capped is None:
@@ -646,7 +651,7 @@ default="state_dependent"
         result.rank_costs, result.rank_energies = trace.rank_costs, trace.rank_energies
         return result, (chosen, floor), capped
 
-    def _cap_at_task_span(self, step2, rows_from, stacklevel: int) -> tuple[int, int] | None:
+    def _cap_at_task_span(self, step2, rows_from, X, U, stacklevel: int) -> tuple[int, int] | None:
         """Keep only the first rows of ``rows_from``, as many as the local directions that
         stand out of the task variation, where the S found is more and that variation
         moves along every direction (:func:`cclearn._noise_check.task_span_cap`): noise
@@ -664,13 +669,21 @@ default="state_dependent"
             return None
         found = int(self.constraint_.n_constraints_)
         spectrum = getattr(step2, "task_span_", None)
-        kept = task_span_cap(found, spectrum)
+        moved = {}
+
+        def motion(standing):  # only asked for without noise, where S is above the count
+            rows = self.constraint_.predict_constraint(X)
+            moved["share"] = motion_beyond(rows, U, standing)
+            return moved["share"]
+
+        kept = task_span_cap(found, spectrum, motion)
         if kept is None:
             return None
-        _log.info("S lowered from %d to %d, the directions standing out of the noise", found, kept)
+        _log.info("S lowered from %d to %d, the directions standing out of the task variation",
+                  found, kept)  # fmt: skip
         self.constraint_ = step2 if kept == step2.n_constraints_ else first_rows(rows_from, kept)
         self.constraint_.identifiability_ = warn_of_task_span_cap(
-            found, kept, spectrum, stacklevel=stacklevel
+            found, kept, spectrum, stacklevel=stacklevel, motion=moved.get("share")
         )
         self.n_constraints_ = kept
         return found, kept
