@@ -658,12 +658,15 @@ default="state_dependent"
         then passes for task motion, and Algorithm 1 and the refinement's rule take rows
         of it. Beyond the paper. On the noisy planes of ``benchmarks/noise_contrast.py
         --groups grid`` (σ = 0.05 and 0.1 of RMS(u), 4 seeds) it takes S right from 47
-        to 118 of 128 fits (seeds 0 and 1, on whose spectra the check was set: 25 to 60;
-        seeds 2 and 3: 22 to 58); noise-free and at σ = 0.01 it never applied there. A
-        row along which the task never moves (b = 0) is dropped too where noise is this
-        large, which the warning says. Not where step 2 gave another reason than rows
-        within the noise. Warns (``stacklevel`` of the warning, from here) and returns
-        (the S found, the S kept), or None where nothing changed.
+        to 119 of 128 fits (seeds 0 and 1, on whose spectra the check was set: 25 to 60;
+        seeds 2 and 3: 22 to 59). A row along which the task never moves (b = 0) is
+        dropped too where noise is this large, which the warning says. Without such noise
+        the rows beyond are dropped only where the training actions ``U`` move along
+        them (:func:`cclearn._noise_check.motion_beyond` of ``constraint_``'s rows at
+        ``X``): of the grid's 128 fits at σ = 0 and 0.01 that lowered one, its only
+        wrong one. Not where step 2 gave another reason than rows within the noise. Warns
+        (``stacklevel`` of the warning, from here) and returns (the S found, the S kept),
+        or None where nothing changed.
         """
         if step2.identifiability_ not in (None, ROWS_WITHIN_NOISE):
             return None
