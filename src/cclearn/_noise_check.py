@@ -105,6 +105,7 @@ from collections.abc import Callable, Iterable
 import numpy as np
 from numpy.typing import NDArray
 
+from ._linalg import null_space_projection
 from ._refine import non_smooth_energy, rbf_smooth_functions, refinement_smooth_functions
 from ._step2 import (
     TASK_SPAN_CONTRAST,
@@ -371,17 +372,14 @@ def motion_beyond(rows: NDArray[np.float64], U: NDArray[np.float64], kept: int) 
     n_rows = rows.shape[1]
     if not 0 <= kept < n_rows:
         raise ValueError(f"kept must be from 0 to {n_rows - 1}; got {kept!r}.")
-    beyond = rows[:, kept:, :]
+    # N_k − N_S (eq. (3) of the first k rows and of all) projects onto the rows beyond,
+    # outside the first k, and ‖(N_k − N_S) u‖² = ‖N_k u‖² − ‖N_S u‖² as N_S N_k = N_S
     with single_threaded_blas():
-        if kept > 0:
-            first, _ = np.linalg.qr(np.transpose(rows[:, :kept, :], (0, 2, 1)))
-            beyond = beyond - np.einsum(
-                "nqk,nrk->nrq", first, np.einsum("nqk,nrq->nrk", first, beyond)
-            )
-        span, _ = np.linalg.qr(np.transpose(beyond, (0, 2, 1)))
-        along = np.einsum("nqr,nq->nr", span, U)
+        free_first = np.einsum("nqr,nr->nq", null_space_projection(rows[:, :kept, :]), U)
+        free_all = np.einsum("nqr,nr->nq", null_space_projection(rows), U)
     total = max(float(np.sum(U**2)), 1e-300)
-    return float(np.sum(along**2)) / total / (n_rows - kept)
+    beyond = max(float(np.sum(free_first**2)) - float(np.sum(free_all**2)), 0.0)
+    return beyond / total / (n_rows - kept)
 
 
 def warn_if_rows_beyond_task_span(
