@@ -509,7 +509,7 @@ _QUIET_SPECTRUM = np.array([2e-05, 0.00027, 0.00163, 0.29065, 0.70743])
     ("motion", "cap"),
     [
         (None, None),  # no measure of the motion: no cap without noise
-        (0.28, 2),  # the actions move along the third row: motion the task does not vary
+        (0.21, 2),  # the actions move along the third row: motion the task does not vary
         (QUIET_MOTION_SHARE * 0.9, None),  # nothing moves along it, as along b = 0: kept
     ],
 )
@@ -585,7 +585,7 @@ def test_motion_beyond_is_zero_along_a_row_nothing_moves_along():
 def test_a_noise_free_row_of_step_1_error_is_dropped_where_the_actions_move_along_it():
     """The plane in R^5 with S = 2 from 100 trajectories, noise-free, seed 3: step 2 keeps
     a third row, a direction of step 1's error with 0.16 % of the task variation, along
-    which the actions carry about 28 % of their energy. The defaults keep the two rows the
+    which the actions carry about 21 % of their energy. The defaults keep the two rows the
     task variation shows, and say why."""
     data = make_point_on_surface(100, 5, n_constraints=2, random_state=3)
     with pytest.warns(IdentifiabilityWarning, match="task part fixed by the state") as caught:

@@ -87,7 +87,7 @@ task part fixed by the state, which the data cannot tell from it), while along a
 with b = 0 nothing moves, and such a row is kept. Its warning gives the reason ``"task
 part fixed by the state"``. On the grid's 256 plane fits it lowered one, the only
 noise-free fit with S wrong (R^5, S = 2, 100 trajectories, seed 3: a row of step 1's
-error carrying 0.16 % of the task variation, along which the actions carry 28 % of
+error carrying 0.16 % of the task variation, along which the actions carry 21 % of
 their energy; S = 3 to 2).
 
 Every fit that chose S is checked for S = Q: a fit that took every direction for a
@@ -108,6 +108,7 @@ from numpy.typing import NDArray
 from ._linalg import null_space_projection
 from ._refine import non_smooth_energy, rbf_smooth_functions, refinement_smooth_functions
 from ._step2 import (
+    TASK_PART_FIXED,
     TASK_SPAN_CONTRAST,
     IdentifiabilityWarning,
     task_span_rank,
@@ -121,7 +122,6 @@ __all__ = [
     "QUIET_MOTION_SHARE",
     "RICHER_BASIS",
     "ROWS_WITHIN_NOISE",
-    "TASK_PART_FIXED",
     "motion_beyond",
     "noise_contrast",
     "rejected_row_contrast",
@@ -153,15 +153,16 @@ NULL_SPACE_SHARE = 0.01
 #: lowers the same one fit of those 256 (R^5, S = 3, σ = 0.05, weakest 0.0045: S = 4 to
 #: 3, right) and changes no other (``benchmarks/task_span_grid.py`` prints the shares).
 #: Where one direction is free (the arm of Table 2, noise-free) it holds step 1's error,
-#: up to 0.0031 over 9 fits of ``benchmarks/noise_contrast.py``'s arm group, above this
-#: share; S stays there because both rows stand out (:data:`TASK_SPAN_CONTRAST`).
+#: up to 0.0031 over 9 fits (``benchmarks/cap_cases.py``, which also prints both fits
+#: named here), above this share; S stays there because both rows stand out
+#: (:data:`TASK_SPAN_CONTRAST`).
 NOISY_SPAN_SHARE = 0.002
 
 #: :func:`task_span_cap` below :data:`NOISY_SPAN_SHARE`: the least share of Σ‖u‖², per
 #: row, along the rows beyond the standing directions (outside the span of those kept)
 #: for them to be dropped. Along a constraint row with b = 0 the actions never move
 #: (noise-free: 0; at σ = 0.01 of RMS(u), noise of 1e-4 per direction), along a row of
-#: step 1's error they carry null-space motion: 0.28 on the one plane of the grid's 256
+#: step 1's error they carry null-space motion: 0.21 on the one plane of the grid's 256
 #: fits where such a row passed (R^5, S = 2, 100 trajectories, noise-free, seed 3).
 QUIET_MOTION_SHARE = 0.01
 
@@ -214,9 +215,6 @@ def row_contrasts(
 
 #: The reason (``IdentifiabilityWarning.reason``) of both row checks.
 ROWS_WITHIN_NOISE = "rows within the noise"
-#: The reason of :func:`warn_of_task_span_cap` without noise (as
-#: :func:`cclearn._step2.warn_if_unidentifiable`'s for the whole task part).
-TASK_PART_FIXED = "task part fixed by the state"
 
 #: Why rows of noise pass for constraints, in the warnings' words.
 _NOISE_PASSES = (

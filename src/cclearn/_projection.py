@@ -672,12 +672,12 @@ default="state_dependent"
             return None
         found = int(self.constraint_.n_constraints_)
         spectrum = getattr(step2, "task_span_", None)
-        moved = {}
+        share = None
 
         def motion(standing):  # only asked for without noise, where S is above the count
-            rows = self.constraint_.predict_constraint(X)
-            moved["share"] = motion_beyond(rows, U, standing)
-            return moved["share"]
+            nonlocal share
+            share = motion_beyond(self.constraint_.predict_constraint(X), U, standing)
+            return share
 
         kept = task_span_cap(found, spectrum, motion)
         if kept is None:
@@ -686,7 +686,7 @@ default="state_dependent"
                   found, kept)  # fmt: skip
         self.constraint_ = step2 if kept == step2.n_constraints_ else first_rows(rows_from, kept)
         self.constraint_.identifiability_ = warn_of_task_span_cap(
-            found, kept, spectrum, stacklevel=stacklevel, motion=moved.get("share")
+            found, kept, spectrum, stacklevel=stacklevel, motion=share
         )
         self.n_constraints_ = kept
         return found, kept

@@ -31,6 +31,7 @@ __all__ = [
     "ConstraintPredictions",
     "IdentifiabilityWarning",
     "TASK_SPAN_CONTRAST",
+    "TASK_PART_FIXED",
     "TASK_SPAN_SHARE",
     "check_common_params",
     "check_components",
@@ -302,6 +303,11 @@ def task_span_rank(spectrum: NDArray[np.float64], share: float = TASK_SPAN_SHARE
     return int(np.count_nonzero(spectrum[1:] >= floor))
 
 
+#: The reason of :func:`warn_if_unidentifiable` where the task part does not vary between
+#: demonstrations (also :func:`cclearn._noise_check.warn_of_task_span_cap`'s without noise).
+TASK_PART_FIXED = "task part fixed by the state"
+
+
 def warn_if_unidentifiable(
     U: NDArray[np.float64],
     energy_variation: float,
@@ -349,7 +355,7 @@ def warn_if_unidentifiable(
             "n_constraints."
         )
     else:
-        reason = "task part fixed by the state"
+        reason = TASK_PART_FIXED
         message = (
             "S is not identifiable from these data (task part fixed by the state): only "
             f"{share:.2g} of the action energy varies between demonstrations through the "
