@@ -598,15 +598,20 @@ def test_a_noise_free_row_of_step_1_error_is_dropped_where_the_actions_move_alon
     assert nppe(data.N, model.predict_projection(data.X), data.Pi, data.U) < 0.05
 
 
-def test_the_refinement_may_choose_no_row_where_step_2s_runs_disagree():
+@pytest.mark.parametrize("seed", [1, 2])
+def test_the_refinement_may_choose_no_row_where_step_2s_runs_disagree(seed):
     """Free motion in R^5 (S = 0, 30 trajectories) with noise of 1 % of the RMS action,
-    seed 1: step 2's runs keep 1 and 2 rows, and the refinement's rule, choosing between
-    them, keeps none. The fit returns S = 0, Ñ = I, with the choice recorded (it raised
-    AttributeError until the rule's S = 0 had a refinement of its own)."""
-    data, U = _noisy_plane(30, 5, 0, 0.01, 1)
-    with pytest.warns(IdentifiabilityWarning, match="rows within the noise"):
-        model = ProjectionLearner(n_basis=24, random_state=1).fit(data.X, U)
+    seeds 1 and 2: step 2's runs keep 1 and 2 rows, and the refinement's rule, choosing
+    between them, keeps none. The fit returns S = 0, Ñ = I, with the choice recorded (it
+    raised AttributeError until the rule's S = 0 had a refinement of its own), and without
+    step 2's warning that its rows are within the noise: no row is returned (it said
+    "S = 2 may be too high" of the S = 0 model)."""
+    data, U = _noisy_plane(30, 5, 0, 0.01, seed)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", IdentifiabilityWarning)
+        model = ProjectionLearner(n_basis=24, random_state=seed).fit(data.X, U)
     assert model.n_constraints_ == 0 == model.constraint_.n_constraints_
+    assert model.constraint_.identifiability_ is None
     assert model.refinement_["row_counts"] == {"ns": 1, "combined": 2}
     assert model.refinement_["rank_rule"] == 0
     assert model.refinement_["reason"] == "no_constraint"

@@ -153,8 +153,9 @@ default="state_dependent"
         ``NOISY_SPAN_SHARE`` of it, ``cclearn._noise_check``), S is lowered to the number
         of directions that stand out of it (``TASK_SPAN_CONTRAST`` times the weakest's
         share), the first rows of those found; an :class:`~cclearn.IdentifiabilityWarning`
-        ("rows within the noise") says so, in place of step 2's warnings about its rows,
-        and ``refinement_["task_span_cap"]`` holds the S found and the S kept (beyond the
+        ("rows within the noise") says so, in place of step 2's warnings about its rows
+        (which are dropped too where the refinement keeps no row), and
+        ``refinement_["task_span_cap"]`` holds the S found and the S kept (beyond the
         paper: on noisy planes Algorithm 1 takes rows of noise). Without such noise the
         same cap applies where the actions move along the rows beyond those directions
         (``QUIET_MOTION_SHARE`` of their energy per row): motion that is the same in
@@ -497,7 +498,13 @@ default="state_dependent"
             self.refine_fit(X, U)
         else:
             self._set_iterations()
-        if self.refinement_ is None or "task_span_cap" not in self.refinement_:
+        # step 2's deferred warnings are about its rows: the cap's own warning replaces
+        # them, and where the refinement kept no row (S = 0) none is left to be within
+        # the noise (the warning would say "S = 2 may be too high" of an S = 0 model)
+        if self.n_constraints_ == 0:
+            if deferred and self.constraint_.identifiability_ == ROWS_WITHIN_NOISE:
+                self.constraint_.identifiability_ = None
+        elif self.refinement_ is None or "task_span_cap" not in self.refinement_:
             for warning in deferred:
                 warnings.warn(warning.message, stacklevel=2)
         if constraint.n_constraints is None:  # S was chosen: is a null space left?
